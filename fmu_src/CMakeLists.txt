@@ -1,0 +1,38 @@
+# Rigid-body core (static library shared by all FMUs), shared FMI 2.0 layer, plant FMU.
+set(DUALARM_ROBOT_URDF "${CMAKE_SOURCE_DIR}/scenarios/dual_arm_space_robot.urdf" CACHE FILEPATH
+    "Robot model packed into every FMU's resources/robot.urdf")
+set(DUALARM_SCENARIO "${CMAKE_SOURCE_DIR}/scenarios/paper_scenario.toml" CACHE FILEPATH
+    "Scenario whose numbers become the FMUs' parameter start values")
+
+# Scenario defaults as a generated header (the numbers of the TOML, never retyped).
+set(SCENARIO_HEADER_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_command(OUTPUT ${SCENARIO_HEADER_DIR}/scenario_defaults.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${SCENARIO_HEADER_DIR}
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/gen_scenario_header.py
+          ${DUALARM_SCENARIO} ${SCENARIO_HEADER_DIR}/scenario_defaults.h
+  DEPENDS ${DUALARM_SCENARIO} ${CMAKE_CURRENT_SOURCE_DIR}/tools/gen_scenario_header.py
+  VERBATIM)
+add_custom_target(scenario_defaults DEPENDS ${SCENARIO_HEADER_DIR}/scenario_defaults.h)
+set(SCENARIO_HEADER_DIR ${SCENARIO_HEADER_DIR} PARENT_SCOPE)
+
+add_subdirectory(core)
+include(fmi/fmu.cmake)
+
+add_fmu(plant IDENTIFIER space_robot_plant
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/plant/model.c
+  INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/plant ${SCENARIO_HEADER_DIR}
+  LIBRARIES rbd_core SUNDIALS::cvode_static SUNDIALS::nvecserial_static
+            SUNDIALS::sunnonlinsolfixedpoint_static SUNDIALS::generic_static
+  ROBOT_URDF ${DUALARM_ROBOT_URDF})
+add_dependencies(plant_obj scenario_defaults)
+
+# C tests of the FMI behaviour (state machine, errors, FMU state, instances, leaks).
+set(PLANT_TEST_RESOURCES ${CMAKE_BINARY_DIR}/test_resources/plant)
+file(MAKE_DIRECTORY ${PLANT_TEST_RESOURCES})
+configure_file(${DUALARM_ROBOT_URDF} ${PLANT_TEST_RESOURCES}/robot.urdf COPYONLY)
+add_executable(test_fmi_plant fmi/tests/test_fmi_plant.c $<TARGET_OBJECTS:plant_obj>
+               $<TARGET_OBJECTS:fmi2_layer>)
+target_include_directories(test_fmi_plant PRIVATE fmi ${FMI_HEADERS_DIR})
+target_link_libraries(test_fmi_plant PRIVATE rbd_core SUNDIALS::cvode_static
+  SUNDIALS::nvecserial_static SUNDIALS::sunnonlinsolfixedpoint_static SUNDIALS::generic_static m)
+add_test(NAME fmi_plant COMMAND test_fmi_plant ${PLANT_TEST_RESOURCES}/)

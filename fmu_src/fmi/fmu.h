@@ -1,0 +1,192 @@
+/*
+ * fmu.h -- the shared FMI 2.0 Co-Simulation layer every model of this package reuses.
+ *
+ * A model (the plant, each controller) is a small `config.h` + `model.c` that provides one
+ * `fmu_model_def`: the size of its plain-data state and a handful of callbacks. This layer owns
+ * everything else: the fmi2* entry points and their state machine (fmi2_functions.c), the variable
+ * table (vartable.c), logging (log.c), and the modelDescription.xml writer with the derived GUID
+ * (model_description.c).
+ *
+ * One variable table feeds both the C accessors and the XML: a model *builds* its table at
+ * instantiation (it may depend on the robot read from resources/, e.g. tau[1..ndof]); the build
+ * runs the same code through `fmu_mdgen` to write modelDescription.xml. The GUID is a hash of the
+ * generated description, so it is never typed anywhere, and an FMU whose resources no longer
+ * match its modelDescription.xml refuses to instantiate.
+ *
+ * Model data is plain data (no pointers into itself), so FMU state get/set/serialise is a copy.
+ * Anything that cannot be copied (solver memory) lives in the model's "runtime", created and
+ * freed by callbacks; a model must be able to continue from any copied state with a fresh runtime.
+ */
+#ifndef FMU_H
+#define FMU_H
+
+#include <stdarg.h>
+#include <stddef.h>
+
+#include "fmi2Functions.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- variable table ---------------------------------------------------------------------- */
+
+typedef enum { FMU_REAL = 0, FMU_INTEGER, FMU_BOOLEAN, FMU_STRING } fmu_type;
+typedef enum {
+  FMU_PARAMETER = 0, FMU_CALCULATED_PARAMETER, FMU_INPUT, FMU_OUTPUT, FMU_LOCAL, FMU_INDEPENDENT
+} fmu_causality;
+typedef enum { FMU_CONSTANT = 0, FMU_FIXED, FMU_TUNABLE, FMU_DISCRETE, FMU_CONTINUOUS } fmu_variability;
+
+#define FMU_STRING_LEN 256   /* capacity of a String variable, including the terminating NUL */
+
+typedef struct {
+  const char *name;          /* structured name, e.g. "hand1.v[2]" (owned by the table's arena) */
+  const char *description;
+  const char *unit;          /* one of the units known to model_description.c, or NULL */
+  const char *display_unit;  /* e.g. "deg" for a "rad" variable, or NULL */
+  fmu_type type;
+  fmu_causality causality;
+  fmu_variability variability;
+  size_t offset;             /* byte offset of the value in the model's plain data */
+  int ndeps;                 /* output dependencies on inputs, -1 = none declared (all) */
+  const fmi2ValueReference *deps;
+} fmu_var;
+
+typedef struct {
+  fmu_var *vars;             /* value reference = index into vars */
+  int nvars;
+  int capacity;
+  char *arena;               /* names and descriptions */
+  size_t arena_used;
+  size_t arena_size;
+  fmi2ValueReference *dep_pool;
+  int dep_used;
+  int dep_capacity;
+  int overflow;              /* set when a capacity was exceeded while building */
+} fmu_vartable;
+
+struct fmu_instance;
+
+/* ---- the model definition ---------------------------------------------------------------- */
+
+typedef struct {
+  const char *model_identifier;   /* also the shared library name */
+  const char *model_name;
+  const char *description;
+  const char *version;
+  const char *log_categories_extra[4];  /* model-specific log categories, NULL-terminated */
+  size_t data_size;               /* sizeof the model's plain-data struct */
+  int max_vars;                   /* capacity of the variable table */
+  /* Build the variable table and set every start value in inst->data. resource_dir is a local
+   * path (no file:// prefix) ending in '/'. Return 0, or non-zero after fmu_log()ing why. */
+  int (*build)(struct fmu_instance *inst, const char *resource_dir);
+  /* Create / free the non-copyable runtime (solver memory). Optional. */
+  int (*runtime_create)(struct fmu_instance *inst);
+  void (*runtime_free)(struct fmu_instance *inst);
+  /* fmi2ExitInitializationMode: derive the initial state from the parameters. */
+  fmi2Status (*exit_initialization)(struct fmu_instance *inst);
+  /* fmi2DoStep over [t, t + h). */
+  fmi2Status (*do_step)(struct fmu_instance *inst, double t, double h);
+  /* Recompute outputs from the state and inputs (called lazily before a get after a set). */
+  void (*update_outputs)(struct fmu_instance *inst);
+  /* Called after a set-FMU-state/deserialise replaced inst->data. Optional. */
+  void (*state_restored)(struct fmu_instance *inst);
+} fmu_model_def;
+
+typedef enum {
+  FMU_STATE_INSTANTIATED = 1 << 0,
+  FMU_STATE_INITIALIZATION = 1 << 1,
+  FMU_STATE_STEP_COMPLETE = 1 << 2,
+  FMU_STATE_STEP_FAILED = 1 << 3,
+  FMU_STATE_STEP_CANCELED = 1 << 4,
+  FMU_STATE_TERMINATED = 1 << 5,
+  FMU_STATE_ERROR = 1 << 6,
+  FMU_STATE_FATAL = 1 << 7
+} fmu_state;
+
+#define FMU_LOG_STATUS_ERROR (1u << 0)
+#define FMU_LOG_STATUS_WARNING (1u << 1)
+#define FMU_LOG_EVENTS (1u << 2)
+#define FMU_LOG_CALLS (1u << 3)
+#define FMU_LOG_MODEL0 (1u << 4)  /* first model-specific category */
+
+typedef struct fmu_instance {
+  const fmu_model_def *def;
+  char *instance_name;
+  char guid[64];
+  fmi2CallbackFunctions cb;
+  int logging_on;
+  unsigned log_mask;
+  fmu_state state;
+  double time;
+  double start_time;
+  double stop_time;
+  int stop_time_defined;
+  double tolerance;
+  int tolerance_defined;
+  int outputs_dirty;
+  int standalone;          /* 1 in fmu_mdgen: no importer callbacks */
+  fmu_vartable vt;
+  void *data;              /* the model's plain data (def->data_size bytes) */
+  void *data_at_start;     /* copy taken after build, for fmi2Reset */
+  void *runtime;           /* the model's non-copyable runtime */
+  char resource_dir[1024];
+} fmu_instance;
+
+/* ---- services for models ----------------------------------------------------------------- */
+
+/* Log through the importer's callback. fmt is a printf format written in this code base; the
+ * formatted text is passed to the importer as an argument of "%s", never as a format. */
+void fmu_log(fmu_instance *inst, fmi2Status status, unsigned category, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+/* Memory through the importer's allocator (calloc semantics) / free. */
+void *fmu_calloc(fmu_instance *inst, size_t n, size_t size);
+void fmu_free(fmu_instance *inst, void *p);
+
+/* Add a variable whose value lives at `value` (a field of inst->data). Returns its value
+ * reference, or -1 when the table is full (the build then fails with a message). */
+int fmu_var_add(fmu_instance *inst, const char *name, fmu_type type, fmu_causality causality,
+                fmu_variability variability, const char *unit, const char *display_unit,
+                const char *description, void *value);
+/* printf-style name helper: fmu_var_addf(inst, FMU_REAL, ..., value, "hand%d.v[%d]", k, i). */
+int fmu_var_add_real(fmu_instance *inst, fmu_causality causality, fmu_variability variability,
+                     const char *unit, const char *display_unit, const char *description,
+                     double *value, const char *name_fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 8, 9)))
+#endif
+    ;
+/* Add n Real variables name[1]..name[n] over value[0..n-1]; descriptions "desc (element k)" or,
+ * when element_names is given, "desc: element_names[k]". Returns the first value reference. */
+int fmu_var_add_real_array(fmu_instance *inst, const char *name, int n, fmu_causality causality,
+                           fmu_variability variability, const char *unit, const char *display_unit,
+                           const char *description, const char *const *element_names,
+                           double *value);
+/* Declare the inputs an output depends on directly (FMI ModelStructure/Outputs). */
+int fmu_var_set_deps(fmu_instance *inst, int vr, const fmi2ValueReference *deps, int ndeps);
+/* Declare that outputs [vr_first, vr_first + n) have no direct dependency on any input. */
+void fmu_var_set_no_deps(fmu_instance *inst, int vr_first, int n);
+
+/* ---- model description (model_description.c) -------------------------------------------- */
+
+/* Write the complete modelDescription.xml for a built instance into buf (NUL-terminated).
+ * Returns the length it needs (like snprintf). guid may be NULL (written as the derived GUID). */
+size_t fmu_write_model_description(const fmu_instance *inst, const char *guid, char *buf,
+                                   size_t size);
+/* The GUID derived from the description (hash of the XML written with an empty GUID). */
+void fmu_derive_guid(const fmu_instance *inst, char guid[64]);
+
+/* Build an instance without an importer (fmu_mdgen and C tests). Returns NULL on failure. */
+fmu_instance *fmu_instantiate_standalone(const fmu_model_def *def, const char *resource_dir);
+void fmu_free_standalone(fmu_instance *inst);
+
+/* Each model's model.c defines this. */
+extern const fmu_model_def FMU_MODEL;
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* FMU_H */

@@ -1,0 +1,271 @@
+/* model_description.c -- modelDescription.xml from the variable table, and the derived GUID.
+ *
+ * The writer streams into a buffer (possibly of size 0) and hashes everything it writes, so the
+ * GUID is derived without allocating: GUID = 128-bit FNV-1a of the description written with an
+ * empty guid attribute. The same function runs at build time (fmu_mdgen) and at instantiation. */
+#include <inttypes.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmu.h"
+
+typedef struct {
+  char *buf;
+  size_t size;
+  size_t len;
+  uint64_t h1, h2;
+} writer;
+
+static void w_raw(writer *w, const char *s, size_t n) {
+  size_t i;
+  for (i = 0; i < n; ++i) {
+    unsigned char c = (unsigned char)s[i];
+    w->h1 = (w->h1 ^ c) * UINT64_C(0x100000001b3);
+    w->h2 = (w->h2 ^ (unsigned char)(c + 0x5bu)) * UINT64_C(0x100000001b3);
+    if (w->len + 1 < w->size) w->buf[w->len] = (char)c;
+    w->len++;
+  }
+  if (w->size) w->buf[w->len < w->size ? w->len : w->size - 1] = '\0';
+}
+
+static void w_str(writer *w, const char *s) { w_raw(w, s, strlen(s)); }
+
+static void w_fmt(writer *w, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+static void w_fmt(writer *w, const char *fmt, ...) {
+  char tmp[512];
+  int n;
+  va_list ap;
+  va_start(ap, fmt);
+  n = vsnprintf(tmp, sizeof tmp, fmt, ap);
+  va_end(ap);
+  if (n < 0) return;
+  w_raw(w, tmp, (size_t)n < sizeof tmp ? (size_t)n : sizeof tmp - 1);
+}
+
+/* XML attribute value with escaping. */
+static void w_attr(writer *w, const char *name, const char *value) {
+  const char *p;
+  w_fmt(w, " %s=\"", name);
+  for (p = value; *p; ++p) {
+    switch (*p) {
+      case '&': w_str(w, "&amp;"); break;
+      case '<': w_str(w, "&lt;"); break;
+      case '>': w_str(w, "&gt;"); break;
+      case '"': w_str(w, "&quot;"); break;
+      case '\'': w_str(w, "&apos;"); break;
+      default: w_raw(w, p, 1);
+    }
+  }
+  w_str(w, "\"");
+}
+
+/* Units this package uses, with their SI base-unit exponents (kg, m, s, rad). */
+typedef struct { const char *name; int kg, m, s, rad; } unit_def;
+static const unit_def UNITS[] = {
+  {"m", 0, 1, 0, 0},        {"rad", 0, 0, 0, 1},       {"m/s", 0, 1, -1, 0},
+  {"rad/s", 0, 0, -1, 1},   {"m/s2", 0, 1, -2, 0},     {"rad/s2", 0, 0, -2, 1},
+  {"N.m", 1, 2, -2, 0},     {"N", 1, 1, -2, 0},        {"kg", 1, 0, 0, 0},
+  {"kg.m2", 1, 2, 0, 0},    {"J", 1, 2, -2, 0},        {"W", 1, 2, -3, 0},
+  {"s", 0, 0, 1, 0},        {"1/s", 0, 0, -1, 0},      {"1/s2", 0, 0, -2, 0},
+  {"kg.m/s", 1, 1, -1, 0},  {"kg.m2/s", 1, 2, -1, 0},  {"N2.m2.s", 2, 4, -3, 0},
+  {"1", 0, 0, 0, 0},
+};
+#define NUNITS ((int)(sizeof UNITS / sizeof UNITS[0]))
+
+static const char *causality_name(fmu_causality c) {
+  switch (c) {
+    case FMU_PARAMETER: return "parameter";
+    case FMU_CALCULATED_PARAMETER: return "calculatedParameter";
+    case FMU_INPUT: return "input";
+    case FMU_OUTPUT: return "output";
+    case FMU_INDEPENDENT: return "independent";
+    default: return "local";
+  }
+}
+
+static const char *variability_name(fmu_variability v) {
+  switch (v) {
+    case FMU_CONSTANT: return "constant";
+    case FMU_FIXED: return "fixed";
+    case FMU_TUNABLE: return "tunable";
+    case FMU_DISCRETE: return "discrete";
+    default: return "continuous";
+  }
+}
+
+static int has_start(const fmu_var *v) {
+  return v->causality == FMU_PARAMETER || v->causality == FMU_INPUT ||
+         v->variability == FMU_CONSTANT;
+}
+
+static void write_units(writer *w, const fmu_instance *inst) {
+  int u, k, any = 0;
+  for (u = 0; u < NUNITS; ++u) {
+    int used = 0, deg = 0;
+    for (k = 0; k < inst->vt.nvars; ++k) {
+      const fmu_var *v = &inst->vt.vars[k];
+      if (v->unit && strcmp(v->unit, UNITS[u].name) == 0) {
+        used = 1;
+        if (v->display_unit) deg = 1;
+      }
+    }
+    if (!used) continue;
+    if (!any) w_str(w, "  <UnitDefinitions>\n");
+    any = 1;
+    w_str(w, "    <Unit");
+    w_attr(w, "name", UNITS[u].name);
+    w_str(w, ">\n      <BaseUnit");
+    if (UNITS[u].kg) w_fmt(w, " kg=\"%d\"", UNITS[u].kg);
+    if (UNITS[u].m) w_fmt(w, " m=\"%d\"", UNITS[u].m);
+    if (UNITS[u].s) w_fmt(w, " s=\"%d\"", UNITS[u].s);
+    if (UNITS[u].rad) w_fmt(w, " rad=\"%d\"", UNITS[u].rad);
+    w_str(w, "/>\n");
+    if (deg && strcmp(UNITS[u].name, "rad") == 0)
+      w_str(w, "      <DisplayUnit name=\"deg\" factor=\"57.295779513082323\"/>\n");
+    if (deg && strcmp(UNITS[u].name, "rad/s") == 0)
+      w_str(w, "      <DisplayUnit name=\"deg/s\" factor=\"57.295779513082323\"/>\n");
+    w_str(w, "    </Unit>\n");
+  }
+  if (any) w_str(w, "  </UnitDefinitions>\n");
+}
+
+static void write_variable(writer *w, const fmu_instance *inst, int vr) {
+  const fmu_var *v = &inst->vt.vars[vr];
+  const char *value = (const char *)inst->data + v->offset;
+  w_str(w, "    <ScalarVariable");
+  w_attr(w, "name", v->name);
+  w_fmt(w, " valueReference=\"%d\"", vr);
+  if (v->description) w_attr(w, "description", v->description);
+  w_attr(w, "causality", causality_name(v->causality));
+  w_attr(w, "variability", variability_name(v->variability));
+  if (v->causality == FMU_OUTPUT || v->causality == FMU_CALCULATED_PARAMETER ||
+      v->causality == FMU_LOCAL)
+    w_str(w, " initial=\"calculated\"");
+  w_str(w, ">\n      ");
+  switch (v->type) {
+    case FMU_REAL: {
+      double x;
+      memcpy(&x, value, sizeof x);
+      w_str(w, "<Real");
+      if (v->unit) w_attr(w, "unit", v->unit);
+      if (v->display_unit) w_attr(w, "displayUnit", v->display_unit);
+      if (has_start(v)) w_fmt(w, " start=\"%.17g\"", x);
+      w_str(w, "/>");
+      break;
+    }
+    case FMU_INTEGER: {
+      int x;
+      memcpy(&x, value, sizeof x);
+      w_str(w, "<Integer");
+      if (has_start(v)) w_fmt(w, " start=\"%d\"", x);
+      w_str(w, "/>");
+      break;
+    }
+    case FMU_BOOLEAN: {
+      int x;
+      memcpy(&x, value, sizeof x);
+      w_str(w, "<Boolean");
+      if (has_start(v)) w_fmt(w, " start=\"%s\"", x ? "true" : "false");
+      w_str(w, "/>");
+      break;
+    }
+    case FMU_STRING:
+      w_str(w, "<String");
+      if (has_start(v)) w_attr(w, "start", value);
+      w_str(w, "/>");
+      break;
+  }
+  w_str(w, "\n    </ScalarVariable>\n");
+}
+
+static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
+  const fmu_model_def *d = inst->def;
+  int k;
+  w_str(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
+  w_attr(w, "fmiVersion", "2.0");
+  w_attr(w, "modelName", d->model_name);
+  w_attr(w, "guid", guid);
+  w_attr(w, "description", d->description);
+  w_attr(w, "version", d->version);
+  w_attr(w, "generationTool", "dual-arm space robot FMU layer (fmu_mdgen)");
+  w_attr(w, "variableNamingConvention", "structured");
+  w_str(w, " numberOfEventIndicators=\"0\">\n  <CoSimulation");
+  w_attr(w, "modelIdentifier", d->model_identifier);
+  w_str(w, " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\""
+           " maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\""
+           " canBeInstantiatedOnlyOncePerProcess=\"false\""
+           " canNotUseMemoryManagementFunctions=\"false\" canGetAndSetFMUstate=\"true\""
+           " canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>\n");
+  write_units(w, inst);
+  w_str(w, "  <LogCategories>\n"
+           "    <Category name=\"logStatusError\" description=\"Errors (always on)\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"Warnings (always on)\"/>\n"
+           "    <Category name=\"logEvents\" description=\"Events: initialization, grasp, phase changes\"/>\n"
+           "    <Category name=\"logCalls\" description=\"Every FMI function call\"/>\n");
+  for (k = 0; k < 4 && d->log_categories_extra[k]; ++k) {
+    w_str(w, "    <Category");
+    w_attr(w, "name", d->log_categories_extra[k]);
+    w_str(w, "/>\n");
+  }
+  w_str(w, "  </LogCategories>\n");
+  w_str(w, "  <DefaultExperiment startTime=\"0\" stepSize=\"0.001\"/>\n  <ModelVariables>\n");
+  for (k = 0; k < inst->vt.nvars; ++k) write_variable(w, inst, k);
+  w_str(w, "  </ModelVariables>\n  <ModelStructure>\n");
+  {
+    int any = 0;
+    for (k = 0; k < inst->vt.nvars; ++k) {
+      const fmu_var *v = &inst->vt.vars[k];
+      int j;
+      if (v->causality != FMU_OUTPUT) continue;
+      if (!any) w_str(w, "    <Outputs>\n");
+      any = 1;
+      w_fmt(w, "      <Unknown index=\"%d\"", k + 1);
+      if (v->ndeps >= 0) {
+        w_str(w, " dependencies=\"");
+        for (j = 0; j < v->ndeps; ++j) w_fmt(w, j ? " %u" : "%u", v->deps[j] + 1u);
+        w_str(w, "\"");
+      }
+      w_str(w, "/>\n");
+    }
+    if (any) w_str(w, "    </Outputs>\n");
+    any = 0;
+    for (k = 0; k < inst->vt.nvars; ++k) {
+      const fmu_var *v = &inst->vt.vars[k];
+      if (v->causality != FMU_OUTPUT && v->causality != FMU_CALCULATED_PARAMETER) continue;
+      if (!any) w_str(w, "    <InitialUnknowns>\n");
+      any = 1;
+      w_fmt(w, "      <Unknown index=\"%d\"/>\n", k + 1);
+    }
+    if (any) w_str(w, "    </InitialUnknowns>\n");
+  }
+  w_str(w, "  </ModelStructure>\n</fmiModelDescription>\n");
+}
+
+static void guid_from_hash(uint64_t h1, uint64_t h2, char guid[64]) {
+  snprintf(guid, 64, "{%08" PRIx32 "-%04" PRIx32 "-%04" PRIx32 "-%04" PRIx32 "-%012" PRIx64 "}",
+           (uint32_t)(h1 >> 32), (uint32_t)((h1 >> 16) & 0xffffu), (uint32_t)(h1 & 0xffffu),
+           (uint32_t)(h2 >> 48), h2 & UINT64_C(0xffffffffffff));
+}
+
+void fmu_derive_guid(const fmu_instance *inst, char guid[64]) {
+  writer w = {NULL, 0, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
+  write_all(&w, inst, "");
+  guid_from_hash(w.h1, w.h2, guid);
+}
+
+size_t fmu_write_model_description(const fmu_instance *inst, const char *guid, char *buf,
+                                   size_t size) {
+  char derived[64];
+  writer w = {buf, size, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
+  if (!guid) {
+    fmu_derive_guid(inst, derived);
+    guid = derived;
+  }
+  write_all(&w, inst, guid);
+  return w.len;
+}

@@ -1,0 +1,59 @@
+"""Every built FMU validates with fmpy, is self-contained and exports only the FMI API."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from cosim.paths import fmu_dir
+
+FMUS = sorted(fmu_dir().glob("*.fmu"))
+
+
+def test_fmus_were_built() -> None:
+    names = {p.stem for p in FMUS}
+    assert "space_robot_plant" in names, f"built FMUs: {names}"
+
+
+@pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
+def test_fmpy_validate_finds_no_problem(fmu: Path) -> None:
+    assert validate_fmu(str(fmu)) == []
+
+
+def _binary(fmu: Path, tmp_path: Path) -> Path:
+    md = read_model_description(str(fmu))
+    ident = md.coSimulation.modelIdentifier
+    with zipfile.ZipFile(fmu) as z:
+        z.extract(f"binaries/linux64/{ident}.so", tmp_path)
+    return tmp_path / "binaries" / "linux64" / f"{ident}.so"
+
+
+@pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
+def test_binary_needs_only_libc_and_libm(fmu: Path, tmp_path: Path) -> None:
+    out = subprocess.run(["ldd", str(_binary(fmu, tmp_path))], capture_output=True, text=True,
+                         check=True).stdout
+    libs = {line.split()[0] for line in out.splitlines() if line.strip()}
+    allowed = re.compile(r"^(linux-vdso\.so\.1|libc\.so\.6|libm\.so\.6|/lib64/ld-linux.*)$")
+    assert all(allowed.match(lib) for lib in libs), libs
+
+
+@pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
+def test_only_fmi_functions_are_exported(fmu: Path, tmp_path: Path) -> None:
+    out = subprocess.run(["nm", "-D", "--defined-only", str(_binary(fmu, tmp_path))],
+                         capture_output=True, text=True, check=True).stdout
+    syms = {line.split()[-1] for line in out.splitlines() if " T " in line}
+    assert syms, "no exported functions"
+    assert all(s.startswith("fmi2") for s in syms), sorted(s for s in syms if not s.startswith("fmi2"))
+    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate"} <= syms
+
+
+@pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
+def test_guid_is_derived_not_typed(fmu: Path) -> None:
+    md = read_model_description(str(fmu))
+    assert re.fullmatch(r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}", md.guid)
