@@ -64,6 +64,7 @@ typedef struct {
   double hand_r[2][3], hand_quat[2][4], hand_v[2][3], hand_w[2][3];
   double target_r[3], target_quat[4], target_v[3], target_w[3];
   double grasp_r[2][3], grasp_v[2][3];
+  double joint_r[RBD_MAX_DOF][3];  /* joint positions (body frame origins), for drawing */
   int captured_out;
   double P[3], L[3], com[3], ke, power, e_abs, tau_sq, work;
 } plant_data;
@@ -286,6 +287,7 @@ static void compute_outputs(fmu_instance *inst) {
       d->grasp_v[k][i] = tv[i] + wxg[i];
     }
   }
+  for (i = 0; i < n; ++i) memcpy(d->joint_r[i], rt->rd.p[i + 1], 3 * sizeof(double));
   d->captured_out = d->captured;
   /* conserved quantities of robot (+ target while free) */
   rbd_momentum(m, &rt->rd, d->P, d->L);
@@ -620,6 +622,14 @@ static int build(fmu_instance *inst, const char *resource_dir) {
                            k == 0 ? "Velocity of the grasp point of hand 1, inertial frame"
                                   : "Velocity of the grasp point of hand 2, inertial frame",
                            NULL, d->grasp_v[k]);
+  }
+  for (i = 0; i < n; ++i) {
+    char name[RBD_NAME_LEN + 8], desc[RBD_NAME_LEN + 64];
+    snprintf(name, sizeof name, "%s.r", jn[i]);
+    snprintf(desc, sizeof desc, "Position of joint %s (its child link frame), inertial frame",
+             jn[i]);
+    fmu_var_add_real_array(inst, name, 3, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL, desc, NULL,
+                           d->joint_r[i]);
   }
   fmu_var_add(inst, "captured", FMU_BOOLEAN, FMU_OUTPUT, FMU_DISCRETE, NULL, NULL,
               "True while the target is held by hand 1", &d->captured_out);

@@ -1,0 +1,36 @@
+# Control-law library of the controller FMUs: trajectories, rotations, resolved acceleration
+# (eq. 25) and torque-optimal redundancy resolution (eqs. 26-31). Pure linear algebra on top of
+# SUNDIALS' dense routines; independent of the rigid-body core.
+set(CONTROL_LAW_SOURCES
+  control_law.c
+  singular.c
+  trajectory.c
+  rotation.c
+)
+
+# Static library linked into the controller FMUs (PIC and hidden visibility come from the
+# top-level CMAKE_POSITION_INDEPENDENT_CODE / CMAKE_C_VISIBILITY_PRESET).
+add_library(control_law STATIC ${CONTROL_LAW_SOURCES})
+target_include_directories(control_law PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(control_law PUBLIC SUNDIALS::generic_static m)
+
+# Shared library with default visibility, only for the Python (ctypes) tests and benchmarks.
+add_library(control_law_testlib SHARED ${CONTROL_LAW_SOURCES})
+target_include_directories(control_law_testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(control_law_testlib PRIVATE SUNDIALS::generic_static m)
+set_target_properties(control_law_testlib PROPERTIES
+  C_VISIBILITY_PRESET default
+  LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib"
+)
+
+# C unit tests (ctest; run under ASan/UBSan with the top-level SANITIZE option).
+foreach(t test_trajectory test_rotation test_solvers)
+  add_executable(cl_${t} tests/${t}.c)
+  target_link_libraries(cl_${t} PRIVATE control_law m)
+  add_test(NAME control_law.${t} COMMAND cl_${t})
+endforeach()
+
+# Timing of one eq. (25) solve and one torque-optimal solve (benchmarks/bench_control_law.py).
+add_executable(bench_control_law tests/bench_control_law.c)
+target_link_libraries(bench_control_law PRIVATE control_law m)
+set_target_properties(bench_control_law PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -1,0 +1,505 @@
+/*
+ * control_law.c -- resolved acceleration control (eq. 25) and torque-optimal redundancy
+ * resolution (eqs. 26-31) of Yoshida, Kurazume & Umetani (ICRA 1991), with damped least squares
+ * near singular configurations. See control_law.h for the laws; the factorisations are SUNDIALS'
+ * dense routines, which work on column-major `sunrealtype **` matrices (a[j] = column j).
+ */
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include <sundials/sundials_dense.h>
+
+#include "cl_internal.h"
+#include "control_law.h"
+
+#if !defined(SUNDIALS_DOUBLE_PRECISION)
+#error "control_law needs SUNDIALS built with double precision (sunrealtype == double)"
+#endif
+
+const char *cl_status_str(int status)
+{
+  switch (status) {
+  case CL_OK: return "ok";
+  case CL_ERR_NULL: return "NULL pointer argument";
+  case CL_ERR_DIM: return "dimension out of range or inconsistent";
+  case CL_ERR_NONFINITE: return "non-finite input (NaN or Inf) or overflow";
+  case CL_ERR_PARAM: return "invalid parameter";
+  case CL_ERR_SINGULAR: return "factorisation broke down (singular matrix)";
+  case CL_ERR_NOCONV: return "Jacobi singular-value iteration did not converge";
+  case CL_ERR_DOMAIN: return "not a rotation matrix";
+  default: return "unknown status";
+  }
+}
+
+cl_params cl_params_default(void)
+{
+  cl_params p;
+  p.eps = 1e-3;
+  p.lambda_max = 1e-2;
+  p.k_ns = 0.0;
+  return p;
+}
+
+size_t cl_workspace_size(void)
+{
+  return sizeof(cl_workspace);
+}
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+static int get_params(const cl_params *in, cl_params *out)
+{
+  *out = in != NULL ? *in : cl_params_default();
+  if (!isfinite(out->eps) || !isfinite(out->lambda_max) || !isfinite(out->k_ns)) {
+    return CL_ERR_PARAM;
+  }
+  if (out->eps < 0.0 || out->lambda_max < 0.0 || out->k_ns < 0.0) {
+    return CL_ERR_PARAM;
+  }
+  if (out->eps > 0.0 && !(out->lambda_max > 0.0)) {
+    return CL_ERR_PARAM;
+  }
+  return CL_OK;
+}
+
+static void set_cols(sunrealtype *store, sunrealtype **cols, int nrows, int ncols)
+{
+  int j;
+  for (j = 0; j < ncols; ++j) {
+    cols[j] = store + (size_t)j * (size_t)nrows;
+  }
+}
+
+static void diag_reset(cl_diag *d)
+{
+  if (d != NULL) {
+    d->sigma_min = 0.0;
+    d->dls_active = 0;
+    d->lambda2 = 0.0;
+    d->ns_rate_norm = 0.0;
+    d->tau_norm = 0.0;
+    d->task_residual = 0.0;
+    d->svd_sweeps = 0;
+  }
+}
+
+/* y = A x, A (rows x cols, row-major) */
+static void matvec(const double *A, const double *x, int rows, int cols, double *y)
+{
+  int i, j;
+  for (i = 0; i < rows; ++i) {
+    double s = 0.0;
+    const double *a = A + (size_t)i * (size_t)cols;
+    for (j = 0; j < cols; ++j) {
+      s += a[j] * x[j];
+    }
+    y[i] = s;
+  }
+}
+
+/* tau = H phidd + C */
+static void torque(const double *H, const double *C, const double *phidd, int n, double *tau)
+{
+  int i;
+  matvec(H, phidd, n, n, tau);
+  for (i = 0; i < n; ++i) {
+    tau[i] += C[i];
+  }
+}
+
+/* |J x - b| */
+static double residual(const double *J, const double *x, const double *b, int m, int n,
+                       double *tmp)
+{
+  int i;
+  matvec(J, x, m, n, tmp);
+  for (i = 0; i < m; ++i) {
+    tmp[i] -= b[i];
+  }
+  return cl_norm(tmp, m);
+}
+
+/* sigma_min(J), J (m x n, m <= n), and the damping of the filtered DLS law. */
+static int sigma_and_damping(const double *J, int m, int n, const cl_params *p, cl_workspace *ws,
+                             double *sigma_min, double *lambda2, int *sweeps)
+{
+  int rc = cl_singular_values(J, m, n, &ws->svd, ws->sv, sweeps);
+  if (rc != CL_OK) {
+    return rc;
+  }
+  *sigma_min = ws->sv[m - 1];
+  if (*sigma_min < p->eps) {
+    double r = *sigma_min / p->eps;
+    *lambda2 = p->lambda_max * p->lambda_max * (1.0 - r * r);
+    if (!(*lambda2 > 0.0)) {
+      /* r rounds to 1 just below eps: keep the smallest positive damping */
+      *lambda2 = DBL_MIN;
+    }
+  } else {
+    *lambda2 = 0.0;
+  }
+  return CL_OK;
+}
+
+/* Damped least squares x = J^T (J J^T + lambda2 I)^-1 b (J: m x n), dense Cholesky. Uses ws->g,
+ * ws->gcols, ws->t1. */
+static int dls_solve(const double *J, const double *b, int m, int n, double lambda2,
+                     cl_workspace *ws, double *x)
+{
+  int i, j, k;
+  sunrealtype *w = ws->t1;
+  set_cols(ws->g, ws->gcols, m, m);
+  for (i = 0; i < m; ++i) {
+    for (j = 0; j <= i; ++j) {
+      const double *ri = J + (size_t)i * (size_t)n;
+      const double *rj = J + (size_t)j * (size_t)n;
+      double s = 0.0;
+      for (k = 0; k < n; ++k) {
+        s += ri[k] * rj[k];
+      }
+      if (i == j) {
+        s += lambda2;
+      }
+      ws->gcols[j][i] = s;
+      ws->gcols[i][j] = s;
+    }
+  }
+  if (SUNDlsMat_densePOTRF(ws->gcols, m) != 0) {
+    return CL_ERR_SINGULAR;
+  }
+  for (i = 0; i < m; ++i) {
+    w[i] = b[i];
+  }
+  SUNDlsMat_densePOTRS(ws->gcols, m, w);
+  /* x = J^T w */
+  for (k = 0; k < n; ++k) {
+    x[k] = 0.0;
+  }
+  for (i = 0; i < m; ++i) {
+    const double *ri = J + (size_t)i * (size_t)n;
+    for (k = 0; k < n; ++k) {
+      x[k] += ri[k] * w[i];
+    }
+  }
+  return CL_OK;
+}
+
+/* Householder QR of J^T (n x m) into ws->a / ws->acols / ws->beta_a, stored as an n x n matrix
+ * whose columns m..n-1 are zero with beta = 0 (identity reflectors): then
+ * SUNDlsMat_denseORMQR(acols, n, n, ...) applies the full n x n orthogonal Q, whose last n - m
+ * columns span the null space of J. */
+static void qr_of_jt(const double *J, int m, int n, cl_workspace *ws)
+{
+  int i, j;
+  set_cols(ws->a, ws->acols, n, n);
+  for (j = 0; j < m; ++j) {
+    memcpy(ws->acols[j], J + (size_t)j * (size_t)n, (size_t)n * sizeof(double));
+  }
+  for (j = m; j < n; ++j) {
+    for (i = 0; i < n; ++i) {
+      ws->acols[j][i] = 0.0;
+    }
+  }
+  SUNDlsMat_denseGEQRF(ws->acols, n, m, ws->beta_a, ws->wrk);
+  for (j = m; j < n; ++j) {
+    ws->beta_a[j] = 0.0;
+  }
+}
+
+/* Null-space basis N = Q e_k, k = m..n-1, into ws->nb (column-major, column k - m). Needs
+ * qr_of_jt. Uses ws->t1. */
+static void nullspace_cols(int m, int n, cl_workspace *ws)
+{
+  int i, k;
+  for (k = m; k < n; ++k) {
+    for (i = 0; i < n; ++i) {
+      ws->t1[i] = i == k ? 1.0 : 0.0;
+    }
+    SUNDlsMat_denseORMQR(ws->acols, n, n, ws->beta_a, ws->t1, ws->nb + (size_t)(k - m) * n,
+                         ws->wrk);
+  }
+}
+
+/* ---- eq. (25) ----------------------------------------------------------------------------- */
+
+int cl_rac_square(const double *J, const double *b, const double *H, const double *C, int n,
+                  const cl_params *params, cl_workspace *ws, double *phidd, double *tau,
+                  cl_diag *diag)
+{
+  cl_params p;
+  double sigma_min = 0.0, lambda2 = 0.0;
+  int sweeps = 0, i, j, rc;
+
+  if (J == NULL || b == NULL || H == NULL || C == NULL || ws == NULL || phidd == NULL ||
+      tau == NULL) {
+    return CL_ERR_NULL;
+  }
+  if (n < 1 || n > CL_MAX_N) {
+    return CL_ERR_DIM;
+  }
+  diag_reset(diag);
+  rc = get_params(params, &p);
+  if (rc == CL_OK && (!cl_all_finite(J, n * n) || !cl_all_finite(b, n) ||
+                      !cl_all_finite(H, n * n) || !cl_all_finite(C, n))) {
+    rc = CL_ERR_NONFINITE;
+  }
+  if (rc == CL_OK) {
+    rc = sigma_and_damping(J, n, n, &p, ws, &sigma_min, &lambda2, &sweeps);
+  }
+  if (rc == CL_OK) {
+    if (sigma_min >= p.eps) {
+      /* phidd = J^-1 b by LU with partial pivoting */
+      set_cols(ws->a, ws->acols, n, n);
+      for (j = 0; j < n; ++j) {
+        for (i = 0; i < n; ++i) {
+          ws->acols[j][i] = J[(size_t)i * n + j];
+        }
+      }
+      if (SUNDlsMat_denseGETRF(ws->acols, n, n, ws->piv) != 0) {
+        rc = CL_ERR_SINGULAR;
+      } else {
+        for (i = 0; i < n; ++i) {
+          phidd[i] = b[i];
+        }
+        SUNDlsMat_denseGETRS(ws->acols, n, ws->piv, phidd);
+      }
+    } else {
+      rc = dls_solve(J, b, n, n, lambda2, ws, phidd);
+    }
+  }
+  if (rc == CL_OK) {
+    torque(H, C, phidd, n, tau);
+    if (!cl_all_finite(phidd, n) || !cl_all_finite(tau, n)) {
+      rc = CL_ERR_NONFINITE;
+    }
+  }
+  if (rc != CL_OK) {
+    cl_zero(phidd, n);
+    cl_zero(tau, n);
+    if (diag != NULL) {
+      diag->sigma_min = sigma_min;
+      diag->svd_sweeps = sweeps;
+    }
+    return rc;
+  }
+  if (diag != NULL) {
+    diag->sigma_min = sigma_min;
+    diag->dls_active = sigma_min < p.eps;
+    diag->lambda2 = lambda2;
+    diag->ns_rate_norm = 0.0;
+    diag->tau_norm = cl_norm(tau, n);
+    diag->task_residual = residual(J, phidd, b, n, n, ws->t2);
+    diag->svd_sweeps = sweeps;
+  }
+  return CL_OK;
+}
+
+/* ---- eqs. (26)-(31) ----------------------------------------------------------------------- */
+
+int cl_torque_optimal(const double *J, const double *b, const double *H, const double *C,
+                      const double *phidot, int m, int n, const cl_params *params,
+                      cl_workspace *ws, double *phidd, double *tau, cl_diag *diag)
+{
+  cl_params p;
+  double sigma_min = 0.0, lambda2 = 0.0, ns_rate = -1.0;
+  int sweeps = 0, i, j, k, r, rc;
+
+  if (J == NULL || b == NULL || H == NULL || C == NULL || ws == NULL || phidd == NULL ||
+      tau == NULL) {
+    return CL_ERR_NULL;
+  }
+  if (m < 1 || n < 1 || m > CL_MAX_M || n > CL_MAX_N || m > n) {
+    return CL_ERR_DIM;
+  }
+  diag_reset(diag);
+  r = n - m;
+  rc = get_params(params, &p);
+  if (rc == CL_OK && p.k_ns > 0.0 && phidot == NULL) {
+    rc = CL_ERR_NULL;
+  }
+  if (rc == CL_OK && (!cl_all_finite(J, m * n) || !cl_all_finite(b, m) ||
+                      !cl_all_finite(H, n * n) || !cl_all_finite(C, n) ||
+                      (phidot != NULL && !cl_all_finite(phidot, n)))) {
+    rc = CL_ERR_NONFINITE;
+  }
+  if (rc == CL_OK) {
+    rc = sigma_and_damping(J, m, n, &p, ws, &sigma_min, &lambda2, &sweeps);
+  }
+  if (rc == CL_OK) {
+    qr_of_jt(J, m, n, ws);
+    /* 1. particular solution phidd_p (into phidd) */
+    if (sigma_min >= p.eps) {
+      /* J = R1^T Q1^T: phidd_p = Q1 R1^-T b (minimum norm). Forward substitution with the
+       * lower-triangular R1^T; R1[k][i] = acols[i][k]. */
+      sunrealtype *y = ws->t1;
+      for (i = 0; i < m && rc == CL_OK; ++i) {
+        double s = b[i];
+        for (k = 0; k < i; ++k) {
+          s -= ws->acols[i][k] * y[k];
+        }
+        if (ws->acols[i][i] == 0.0) {
+          rc = CL_ERR_SINGULAR;
+        } else {
+          y[i] = s / ws->acols[i][i];
+        }
+      }
+      if (rc == CL_OK) {
+        SUNDlsMat_denseORMQR(ws->acols, n, m, ws->beta_a, y, phidd, ws->wrk);
+      }
+    } else {
+      rc = dls_solve(J, b, m, n, lambda2, ws, phidd);
+    }
+  }
+  if (rc == CL_OK && r > 0) {
+    sunrealtype *cp = ws->t2; /* tau0 = H phidd_p + C */
+    sunrealtype *d = ws->t3;  /* Q2^T tau0 (first r entries), then z */
+    sunrealtype *q = ws->t4;
+    double hnorm;
+    /* 2. null-space basis N (n x r) */
+    nullspace_cols(m, n, ws);
+    /* 3. z = argmin |H N z + tau0|: QR of H N (n x r) */
+    torque(H, C, phidd, n, cp);
+    set_cols(ws->g, ws->gcols, n, r);
+    for (k = 0; k < r; ++k) {
+      matvec(H, ws->nb + (size_t)k * n, n, n, ws->gcols[k]);
+    }
+    hnorm = cl_norm(H, n * n);
+    SUNDlsMat_denseGEQRF(ws->gcols, n, r, ws->beta_g, ws->wrk);
+    for (k = 0; k < r; ++k) {
+      if (!(fabs(ws->gcols[k][k]) > (double)n * DBL_EPSILON * hnorm)) {
+        rc = CL_ERR_SINGULAR; /* H N rank deficient: H not positive definite on null(J) */
+      }
+    }
+    if (rc == CL_OK) {
+      /* d_k = (Q e_k) . tau0 */
+      for (k = 0; k < r; ++k) {
+        for (i = 0; i < r; ++i) {
+          ws->t1[i] = i == k ? 1.0 : 0.0;
+        }
+        SUNDlsMat_denseORMQR(ws->gcols, n, r, ws->beta_g, ws->t1, q, ws->wrk);
+        d[k] = 0.0;
+        for (i = 0; i < n; ++i) {
+          d[k] += q[i] * cp[i];
+        }
+      }
+      /* R2 z = -d, back substitution; R2[k][l] = gcols[l][k] */
+      for (k = r - 1; k >= 0; --k) {
+        double s = -d[k];
+        for (j = k + 1; j < r; ++j) {
+          s -= ws->gcols[j][k] * d[j];
+        }
+        d[k] = s / ws->gcols[k][k]; /* d[j > k] already hold z_j */
+      }
+      /* 4. phidd = phidd_p + N z */
+      for (k = 0; k < r; ++k) {
+        const sunrealtype *nk = ws->nb + (size_t)k * n;
+        for (i = 0; i < n; ++i) {
+          phidd[i] += nk[i] * d[k];
+        }
+      }
+      /* 5. null-space joint rate N N^T phidot, and its optional damping */
+      if (phidot != NULL) {
+        for (i = 0; i < n; ++i) {
+          q[i] = 0.0;
+        }
+        for (k = 0; k < r; ++k) {
+          const sunrealtype *nk = ws->nb + (size_t)k * n;
+          double s = 0.0;
+          for (i = 0; i < n; ++i) {
+            s += nk[i] * phidot[i];
+          }
+          for (i = 0; i < n; ++i) {
+            q[i] += nk[i] * s;
+          }
+        }
+        ns_rate = cl_norm(q, n);
+        if (p.k_ns > 0.0) {
+          for (i = 0; i < n; ++i) {
+            phidd[i] -= p.k_ns * q[i];
+          }
+        }
+      }
+    }
+  } else if (rc == CL_OK && phidot != NULL) {
+    ns_rate = 0.0; /* m == n: no null space */
+  }
+  if (rc == CL_OK) {
+    torque(H, C, phidd, n, tau);
+    if (!cl_all_finite(phidd, n) || !cl_all_finite(tau, n)) {
+      rc = CL_ERR_NONFINITE;
+    }
+  }
+  if (rc != CL_OK) {
+    cl_zero(phidd, n);
+    cl_zero(tau, n);
+    if (diag != NULL) {
+      diag->sigma_min = sigma_min;
+      diag->svd_sweeps = sweeps;
+    }
+    return rc;
+  }
+  if (diag != NULL) {
+    diag->sigma_min = sigma_min;
+    diag->dls_active = sigma_min < p.eps;
+    diag->lambda2 = lambda2;
+    diag->ns_rate_norm = ns_rate;
+    diag->tau_norm = cl_norm(tau, n);
+    diag->task_residual = residual(J, phidd, b, m, n, ws->t1);
+    diag->svd_sweeps = sweeps;
+  }
+  return CL_OK;
+}
+
+int cl_nullspace(const double *J, int m, int n, cl_workspace *ws, double *N)
+{
+  int i, k, r;
+  if (J == NULL || ws == NULL || N == NULL) {
+    return CL_ERR_NULL;
+  }
+  if (m < 1 || n < 1 || m > CL_MAX_M || n > CL_MAX_N || m >= n) {
+    return CL_ERR_DIM;
+  }
+  r = n - m;
+  if (!cl_all_finite(J, m * n)) {
+    cl_zero(N, n * r);
+    return CL_ERR_NONFINITE;
+  }
+  qr_of_jt(J, m, n, ws);
+  nullspace_cols(m, n, ws);
+  for (k = 0; k < r; ++k) {
+    for (i = 0; i < n; ++i) {
+      N[(size_t)i * r + k] = ws->nb[(size_t)k * n + i];
+    }
+  }
+  return CL_OK;
+}
+
+int cl_pd_reference(int n, const double *a_d, const double *v_d, const double *v,
+                    const double *e, double kp, double kd, double *a_ref)
+{
+  int i;
+  if (a_d == NULL || v_d == NULL || v == NULL || e == NULL || a_ref == NULL) {
+    return CL_ERR_NULL;
+  }
+  if (n < 1 || n > CL_MAX_M) {
+    return CL_ERR_DIM;
+  }
+  if (!isfinite(kp) || !isfinite(kd) || !cl_all_finite(a_d, n) || !cl_all_finite(v_d, n) ||
+      !cl_all_finite(v, n) || !cl_all_finite(e, n)) {
+    cl_zero(a_ref, n);
+    return CL_ERR_NONFINITE;
+  }
+  if (kp < 0.0 || kd < 0.0) {
+    cl_zero(a_ref, n);
+    return CL_ERR_PARAM;
+  }
+  for (i = 0; i < n; ++i) {
+    a_ref[i] = a_d[i] + kd * (v_d[i] - v[i]) + kp * e[i];
+  }
+  if (!cl_all_finite(a_ref, n)) {
+    cl_zero(a_ref, n);
+    return CL_ERR_NONFINITE;
+  }
+  return CL_OK;
+}

@@ -1,0 +1,567 @@
+/* Unit tests of singular.c and control_law.c: singular values, eq. (25), torque-optimal
+ * redundancy resolution (eqs. 26-31), damped least squares, null-space damping, error codes. */
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cl_test.h"
+#include "control_law.h"
+
+#define NMAX CL_MAX_N
+
+static cl_workspace ws_a, ws_b; /* test-program statics (the library itself has none) */
+static uint64_t rng = 20240601ULL;
+
+static void rand_mat(double *A, int r, int c, double scale)
+{
+  int i;
+  for (i = 0; i < r * c; ++i) {
+    A[i] = scale * cl_rand_normal(&rng);
+  }
+}
+
+/* Random orthogonal k x k matrix as a product of k Householder reflections. */
+static void rand_orth(double *Q, int k)
+{
+  double v[NMAX], P[NMAX * NMAX];
+  int h, i, j, l;
+  for (i = 0; i < k * k; ++i) {
+    Q[i] = (i / k == i % k) ? 1.0 : 0.0;
+  }
+  for (h = 0; h < k; ++h) {
+    double nv;
+    rand_mat(v, k, 1, 1.0);
+    nv = vec_norm(v, k);
+    for (i = 0; i < k; ++i) {
+      v[i] /= nv;
+    }
+    /* Q = Q (I - 2 v v^T) */
+    for (i = 0; i < k; ++i) {
+      double s = 0.0;
+      for (l = 0; l < k; ++l) {
+        s += Q[i * k + l] * v[l];
+      }
+      for (j = 0; j < k; ++j) {
+        P[i * k + j] = Q[i * k + j] - 2.0 * s * v[j];
+      }
+    }
+    memcpy(Q, P, sizeof(double) * (size_t)(k * k));
+  }
+}
+
+/* A (m x n) = U diag(s) V^T */
+static void mat_with_sv(double *A, int m, int n, const double *s)
+{
+  double U[NMAX * NMAX], V[NMAX * NMAX];
+  int i, j, l, k = m < n ? m : n;
+  rand_orth(U, m);
+  rand_orth(V, n);
+  for (i = 0; i < m; ++i) {
+    for (j = 0; j < n; ++j) {
+      double a = 0.0;
+      for (l = 0; l < k; ++l) {
+        a += U[i * m + l] * s[l] * V[j * n + l];
+      }
+      A[i * n + j] = a;
+    }
+  }
+}
+
+/* random SPD "inertia": A A^T / n + 0.1 I */
+static void rand_spd(double *H, int n)
+{
+  double A[NMAX * NMAX];
+  int i, j, l;
+  rand_mat(A, n, n, 1.0);
+  for (i = 0; i < n; ++i) {
+    for (j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (l = 0; l < n; ++l) {
+        s += A[i * n + l] * A[j * n + l];
+      }
+      H[i * n + j] = s / n + (i == j ? 0.1 : 0.0);
+    }
+  }
+}
+
+static void matvec(const double *A, const double *x, int r, int c, double *y)
+{
+  int i, j;
+  for (i = 0; i < r; ++i) {
+    y[i] = 0.0;
+    for (j = 0; j < c; ++j) {
+      y[i] += A[i * c + j] * x[j];
+    }
+  }
+}
+
+static double resid(const double *A, const double *x, const double *b, int r, int c)
+{
+  double y[NMAX];
+  int i;
+  matvec(A, x, r, c, y);
+  for (i = 0; i < r; ++i) {
+    y[i] -= b[i];
+  }
+  return vec_norm(y, r);
+}
+
+static void test_singular_values(void)
+{
+  double A[NMAX * NMAX], s[NMAX], sv[NMAX];
+  int trial, i, sweeps;
+  static const int dims[][2] = {{12, 15}, {15, 15}, {6, 15}, {15, 12}, {1, 7}, {7, 1}, {40, 40}};
+  for (trial = 0; trial < (int)(sizeof dims / sizeof dims[0]); ++trial) {
+    int m = dims[trial][0], n = dims[trial][1], k = m < n ? m : n;
+    /* singular values spread over 8 decades, given in descending order */
+    for (i = 0; i < k; ++i) {
+      s[i] = pow(10.0, 2.0 - 8.0 * (double)i / (k > 1 ? k - 1 : 1));
+    }
+    mat_with_sv(A, m, n, s);
+    CHECK_EQ_INT(cl_singular_values(A, m, n, &ws_a.svd, sv, &sweeps), CL_OK);
+    CHECK(sweeps >= 1 && sweeps < 30);
+    for (i = 0; i < k; ++i) {
+      /* the construction of A itself is accurate to ~1e-16 |A| absolute */
+      CHECK_NEAR(sv[i] / s[i], 1.0, 1e-13 + 1e-14 * s[0] / s[i]);
+    }
+  }
+  /* known diagonal, zero matrix, rank deficiency */
+  {
+    double D[9] = {0, 0, -3, 0, 2, 0, 1, 0, 0};
+    CHECK_EQ_INT(cl_singular_values(D, 3, 3, &ws_a.svd, sv, NULL), CL_OK);
+    CHECK_NEAR(sv[0], 3.0, 1e-15);
+    CHECK_NEAR(sv[1], 2.0, 1e-15);
+    CHECK_NEAR(sv[2], 1.0, 1e-15);
+    memset(D, 0, sizeof D);
+    CHECK_EQ_INT(cl_singular_values(D, 3, 3, &ws_a.svd, sv, NULL), CL_OK);
+    CHECK(sv[0] == 0.0 && sv[2] == 0.0);
+    rand_mat(A, 12, 15, 1.0);
+    memcpy(A + 11 * 15, A + 3 * 15, 15 * sizeof(double)); /* duplicate row */
+    CHECK_EQ_INT(cl_singular_values(A, 12, 15, &ws_a.svd, sv, NULL), CL_OK);
+    CHECK(sv[11] < 1e-14 * sv[0]);
+    CHECK(sv[10] > 1e-3 * sv[0]);
+  }
+  /* huge and tiny scales do not overflow/underflow */
+  {
+    for (i = 0; i < 4; ++i) {
+      s[i] = 1e200 / (i + 1.0);
+    }
+    mat_with_sv(A, 4, 4, s);
+    CHECK_EQ_INT(cl_singular_values(A, 4, 4, &ws_a.svd, sv, NULL), CL_OK);
+    CHECK_NEAR(sv[3] / s[3], 1.0, 1e-13);
+    for (i = 0; i < 4; ++i) {
+      s[i] = 1e-200 / (i + 1.0);
+    }
+    mat_with_sv(A, 4, 4, s);
+    CHECK_EQ_INT(cl_singular_values(A, 4, 4, &ws_a.svd, sv, NULL), CL_OK);
+    CHECK_NEAR(sv[3] / s[3], 1.0, 1e-13);
+  }
+  /* errors */
+  CHECK_EQ_INT(cl_singular_values(A, 0, 3, &ws_a.svd, sv, NULL), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_singular_values(A, 3, CL_MAX_N + 1, &ws_a.svd, sv, NULL), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_singular_values(A, CL_MAX_M + 1, 3, &ws_a.svd, sv, NULL), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_singular_values(NULL, 3, 3, &ws_a.svd, sv, NULL), CL_ERR_NULL);
+  A[4] = NAN;
+  CHECK_EQ_INT(cl_singular_values(A, 3, 3, &ws_a.svd, sv, NULL), CL_ERR_NONFINITE);
+  CHECK(sv[0] == 0.0);
+}
+
+static void test_rac_square(void)
+{
+  const int n = 15;
+  double J[NMAX * NMAX], H[NMAX * NMAX], b[NMAX], C[NMAX], phidd[NMAX], tau[NMAX], t2[NMAX];
+  double s[NMAX];
+  cl_params p = cl_params_default();
+  cl_diag d;
+  int trial, i;
+  for (trial = 0; trial < 50; ++trial) {
+    for (i = 0; i < n; ++i) {
+      s[i] = 3.0 - 2.5 * i / (n - 1.0);
+    }
+    mat_with_sv(J, n, n, s);
+    rand_spd(H, n);
+    rand_mat(b, n, 1, 1.0);
+    rand_mat(C, n, 1, 1.0);
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK(resid(J, phidd, b, n, n) < 1e-13);
+    CHECK_NEAR(d.task_residual, resid(J, phidd, b, n, n), 1e-14);
+    CHECK_EQ_INT(d.dls_active, 0);
+    CHECK(d.lambda2 == 0.0);
+    CHECK_NEAR(d.sigma_min, 0.5, 1e-13);
+    matvec(H, phidd, n, n, t2);
+    for (i = 0; i < n; ++i) {
+      t2[i] += C[i];
+    }
+    for (i = 0; i < n; ++i) {
+      CHECK_NEAR(tau[i], t2[i], 1e-13);
+    }
+    CHECK_NEAR(d.tau_norm, vec_norm(tau, n), 1e-12);
+  }
+  /* singular J: zero singular value; DLS, finite and bounded */
+  for (trial = 0; trial < 20; ++trial) {
+    double bound;
+    for (i = 0; i < n; ++i) {
+      s[i] = i < n - 1 - trial % 3 ? 1.0 + i : 0.0; /* rank n-1 .. n-3 */
+    }
+    mat_with_sv(J, n, n, s);
+    rand_spd(H, n);
+    rand_mat(b, n, 1, 1.0);
+    rand_mat(C, n, 1, 1.0);
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK_EQ_INT(d.dls_active, 1);
+    CHECK(d.sigma_min < 1e-13);
+    CHECK_NEAR(d.lambda2, p.lambda_max * p.lambda_max, 1e-12 * p.lambda_max * p.lambda_max);
+    bound = vec_norm(b, n) / (2.0 * p.lambda_max);
+    CHECK(vec_norm(phidd, n) <= bound * (1.0 + 1e-9));
+    for (i = 0; i < n; ++i) {
+      CHECK(isfinite(tau[i]));
+    }
+  }
+  /* continuity of the filtered damping law across sigma_min = eps */
+  {
+    double phi_above[NMAX], phi_below[NMAX], diff[NMAX];
+    cl_diag da, db;
+    for (i = 0; i < n; ++i) {
+      s[i] = 1.0 + i;
+    }
+    rand_spd(H, n);
+    rand_mat(b, n, 1, 1.0);
+    rand_mat(C, n, 1, 1.0);
+    s[n - 1] = p.eps * (1.0 + 1e-9);
+    mat_with_sv(J, n, n, s);
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phi_above, tau, &da), CL_OK);
+    /* same J with the smallest singular value moved just below eps */
+    {
+      p.eps = p.eps * (1.0 + 2e-9);
+      CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phi_below, tau, &db), CL_OK);
+      p = cl_params_default();
+    }
+    CHECK_EQ_INT(da.dls_active, 0);
+    CHECK_EQ_INT(db.dls_active, 1);
+    CHECK(db.lambda2 < 1e-12);
+    for (i = 0; i < n; ++i) {
+      diff[i] = phi_above[i] - phi_below[i];
+    }
+    /* relative change ~ lambda^2 / sigma^2 = 2e-13 / 1e-6 (a constant lambda_max would give
+     * lambda_max^2 / sigma^2 = 100) */
+    CHECK(vec_norm(diff, n) < 1e-6 * vec_norm(phi_above, n));
+  }
+  /* eps = 0 disables DLS: an exactly singular J is then an error, outputs zeroed */
+  {
+    double Z[4] = {1.0, 2.0, 2.0, 4.0}, bb[2] = {1.0, 1.0}, HH[4] = {1, 0, 0, 1}, CC[2] = {0, 0};
+    cl_params p0 = p;
+    p0.eps = 0.0;
+    phidd[0] = tau[0] = 7.0;
+    CHECK_EQ_INT(cl_rac_square(Z, bb, HH, CC, 2, &p0, &ws_a, phidd, tau, &d), CL_ERR_SINGULAR);
+    CHECK(phidd[0] == 0.0 && tau[0] == 0.0);
+    CHECK_EQ_INT(cl_rac_square(Z, bb, HH, CC, 2, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK_EQ_INT(d.dls_active, 1);
+  }
+  /* errors */
+  rand_mat(J, n, n, 1.0);
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, 0, &p, &ws_a, phidd, tau, &d), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, CL_MAX_N + 1, &p, &ws_a, phidd, tau, &d), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_rac_square(J, NULL, H, C, n, &p, &ws_a, phidd, tau, &d), CL_ERR_NULL);
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, NULL, phidd, tau, &d), CL_ERR_NULL);
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, NULL, &ws_a, phidd, tau, NULL), CL_OK);
+  {
+    cl_params bad = p;
+    bad.eps = -1.0;
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &bad, &ws_a, phidd, tau, &d), CL_ERR_PARAM);
+    bad = p;
+    bad.lambda_max = 0.0;
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &bad, &ws_a, phidd, tau, &d), CL_ERR_PARAM);
+    bad = p;
+    bad.k_ns = NAN;
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &bad, &ws_a, phidd, tau, &d), CL_ERR_PARAM);
+  }
+  H[17] = INFINITY;
+  phidd[3] = tau[3] = 1.0;
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phidd, tau, &d), CL_ERR_NONFINITE);
+  CHECK(phidd[3] == 0.0 && tau[3] == 0.0);
+  rand_spd(H, n);
+  b[2] = NAN;
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phidd, tau, &d), CL_ERR_NONFINITE);
+  b[2] = 0.0;
+  /* overflow inside is an error, not Inf output */
+  b[2] = 1e300;
+  for (i = 0; i < n * n; ++i) {
+    H[i] *= 1e300;
+  }
+  CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, phidd, tau, &d), CL_ERR_NONFINITE);
+  for (i = 0; i < n; ++i) {
+    CHECK(phidd[i] == 0.0 && tau[i] == 0.0);
+  }
+}
+
+/* N (n x r) by cl_nullspace; checks J N = 0 and N^T N = I */
+static void check_nullspace(const double *J, int m, int n, double *N)
+{
+  int r = n - m, i, j, k;
+  double e1 = 0.0, e2 = 0.0;
+  CHECK_EQ_INT(cl_nullspace(J, m, n, &ws_a, N), CL_OK);
+  for (i = 0; i < m; ++i) {
+    for (k = 0; k < r; ++k) {
+      double s = 0.0;
+      for (j = 0; j < n; ++j) {
+        s += J[i * n + j] * N[j * r + k];
+      }
+      e1 = fmax(e1, fabs(s));
+    }
+  }
+  for (i = 0; i < r; ++i) {
+    for (k = 0; k < r; ++k) {
+      double s = 0.0;
+      for (j = 0; j < n; ++j) {
+        s += N[j * r + i] * N[j * r + k];
+      }
+      e2 = fmax(e2, fabs(s - (i == k ? 1.0 : 0.0)));
+    }
+  }
+  CHECK(e1 < 1e-13);
+  CHECK(e2 < 1e-14);
+}
+
+static void test_torque_optimal(void)
+{
+  const int m = 12, n = 15, r = 3;
+  double J[NMAX * NMAX], H[NMAX * NMAX], N[NMAX * NMAX], b[NMAX], C[NMAX], phidot[NMAX];
+  double phidd[NMAX], tau[NMAX], x[NMAX], t2[NMAX], s[NMAX];
+  cl_params p = cl_params_default();
+  cl_diag d;
+  int trial, i, j, k;
+  for (trial = 0; trial < 50; ++trial) {
+    double g[NMAX];
+    rand_mat(J, m, n, 1.0);
+    rand_spd(H, n);
+    rand_mat(b, m, 1, 1.0);
+    rand_mat(C, n, 1, 1.0);
+    rand_mat(phidot, n, 1, 1.0);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, m, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK_EQ_INT(d.dls_active, 0);
+    CHECK(resid(J, phidd, b, m, n) < 1e-12);
+    check_nullspace(J, m, n, N);
+    /* first-order optimality: (H N)^T tau = 0 */
+    for (k = 0; k < r; ++k) {
+      double s1 = 0.0;
+      for (i = 0; i < n; ++i) {
+        double hn = 0.0;
+        for (j = 0; j < n; ++j) {
+          hn += H[i * n + j] * N[j * r + k];
+        }
+        s1 += hn * tau[i];
+      }
+      g[k] = s1;
+    }
+    CHECK(vec_norm(g, r) < 1e-12 * (1.0 + vec_norm(tau, n)));
+    /* random null-space perturbations never lower |tau| */
+    for (k = 0; k < 20; ++k) {
+      double z[3];
+      rand_mat(z, r, 1, k < 10 ? 1e-3 : 1.0);
+      for (i = 0; i < n; ++i) {
+        x[i] = phidd[i];
+        for (j = 0; j < r; ++j) {
+          x[i] += N[i * r + j] * z[j];
+        }
+      }
+      matvec(H, x, n, n, t2);
+      for (i = 0; i < n; ++i) {
+        t2[i] += C[i];
+      }
+      CHECK(vec_norm(t2, n) >= vec_norm(tau, n) * (1.0 - 1e-14));
+    }
+    /* null-space rate diagnostic: |N N^T phidot| */
+    {
+      double w[3], q[NMAX];
+      for (k = 0; k < r; ++k) {
+        w[k] = 0.0;
+        for (i = 0; i < n; ++i) {
+          w[k] += N[i * r + k] * phidot[i];
+        }
+      }
+      matvec(N, w, n, r, q);
+      CHECK_NEAR(d.ns_rate_norm, vec_norm(q, n), 1e-13);
+      /* k_ns > 0: phidd_damped = phidd - k_ns N N^T phidot, task still exact */
+      {
+        cl_params pk = p;
+        double phk[NMAX], tk[NMAX];
+        cl_diag dk;
+        pk.k_ns = 2.5;
+        CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, m, n, &pk, &ws_b, phk, tk, &dk),
+                     CL_OK);
+        CHECK(resid(J, phk, b, m, n) < 1e-12);
+        for (i = 0; i < n; ++i) {
+          CHECK_NEAR(phk[i], phidd[i] - pk.k_ns * q[i], 1e-12);
+        }
+        matvec(H, phk, n, n, t2);
+        for (i = 0; i < n; ++i) {
+          CHECK_NEAR(tk[i], t2[i] + C[i], 1e-12);
+        }
+        CHECK(vec_norm(tk, n) >= vec_norm(tau, n) * (1.0 - 1e-14));
+        CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, m, n, &pk, &ws_b, phk, tk, &dk),
+                     CL_ERR_NULL);
+      }
+    }
+  }
+  /* m == n gives the eq. (25) solution */
+  {
+    double p25[NMAX], t25[NMAX];
+    for (i = 0; i < n; ++i) {
+      s[i] = 2.0 + i;
+    }
+    mat_with_sv(J, n, n, s);
+    rand_spd(H, n);
+    rand_mat(b, n, 1, 1.0);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, n, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK(d.ns_rate_norm == 0.0);
+    CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, &ws_a, p25, t25, NULL), CL_OK);
+    for (i = 0; i < n; ++i) {
+      CHECK_NEAR(phidd[i], p25[i], 1e-12);
+      CHECK_NEAR(tau[i], t25[i], 1e-12);
+    }
+  }
+  /* rank-deficient J: DLS particular solution, finite and bounded, null space still exact */
+  for (trial = 0; trial < 20; ++trial) {
+    for (i = 0; i < m; ++i) {
+      s[i] = i < m - 1 - trial % 2 ? 1.0 + i : 0.0;
+    }
+    mat_with_sv(J, m, n, s);
+    rand_spd(H, n);
+    rand_mat(b, m, 1, 1.0);
+    rand_mat(C, n, 1, 1.0);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, m, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    CHECK_EQ_INT(d.dls_active, 1);
+    CHECK(d.ns_rate_norm == -1.0);
+    CHECK(d.sigma_min < 1e-13);
+    for (i = 0; i < n; ++i) {
+      CHECK(isfinite(phidd[i]) && isfinite(tau[i]));
+    }
+    /* |tau| <= |H phidd_p + C| <= |H| |b| / (2 lambda) + |C| */
+    CHECK(vec_norm(tau, n) < 10.0 * vec_norm(b, m) / (2.0 * p.lambda_max) + vec_norm(C, n));
+    check_nullspace(J, m, n, N);
+  }
+  /* H not positive definite on the null space */
+  {
+    rand_mat(J, m, n, 1.0);
+    memset(H, 0, sizeof(double) * n * n);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, m, n, &p, &ws_a, phidd, tau, &d),
+                 CL_ERR_SINGULAR);
+    CHECK(phidd[0] == 0.0 && tau[n - 1] == 0.0);
+  }
+  /* the workspace holds no state: a copied workspace gives identical results */
+  {
+    double p1[NMAX], t1[NMAX];
+    rand_mat(J, m, n, 1.0);
+    rand_spd(H, n);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, m, n, &p, &ws_a, phidd, tau, &d), CL_OK);
+    memcpy(&ws_b, &ws_a, sizeof ws_a);
+    CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, m, n, &p, &ws_b, p1, t1, &d), CL_OK);
+    CHECK(memcmp(p1, phidd, sizeof(double) * n) == 0 && memcmp(t1, tau, sizeof(double) * n) == 0);
+  }
+  /* errors */
+  CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, 16, 15, &p, &ws_a, phidd, tau, &d), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, 0, 15, &p, &ws_a, phidd, tau, &d), CL_ERR_DIM);
+  CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, NULL, 12, CL_MAX_N + 1, &p, &ws_a, phidd, tau, &d),
+               CL_ERR_DIM);
+  CHECK_EQ_INT(cl_torque_optimal(J, b, NULL, C, NULL, m, n, &p, &ws_a, phidd, tau, &d),
+               CL_ERR_NULL);
+  CHECK_EQ_INT(cl_nullspace(J, n, n, &ws_a, N), CL_ERR_DIM);
+  phidot[4] = NAN;
+  CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, phidot, m, n, &p, &ws_a, phidd, tau, &d),
+               CL_ERR_NONFINITE);
+  for (i = 0; i < n; ++i) {
+    CHECK(phidd[i] == 0.0 && tau[i] == 0.0);
+  }
+  J[5] = -INFINITY;
+  CHECK_EQ_INT(cl_nullspace(J, m, n, &ws_a, N), CL_ERR_NONFINITE);
+  CHECK(N[0] == 0.0);
+}
+
+static void test_pd_reference(void)
+{
+  double ad[3] = {1, 2, 3}, vd[3] = {0.5, 0, 0}, v[3] = {0, 0.5, 0}, e[3] = {0.01, 0, -0.02};
+  double a[3];
+  CHECK_EQ_INT(cl_pd_reference(3, ad, vd, v, e, 100.0, 20.0, a), CL_OK);
+  CHECK_NEAR(a[0], 1.0 + 20.0 * 0.5 + 100.0 * 0.01, 1e-14);
+  CHECK_NEAR(a[1], 2.0 - 20.0 * 0.5, 1e-14);
+  CHECK_NEAR(a[2], 3.0 - 100.0 * 0.02, 1e-14);
+  CHECK_EQ_INT(cl_pd_reference(3, ad, vd, v, e, -1.0, 20.0, a), CL_ERR_PARAM);
+  CHECK_EQ_INT(cl_pd_reference(0, ad, vd, v, e, 1.0, 20.0, a), CL_ERR_DIM);
+  e[1] = NAN;
+  CHECK_EQ_INT(cl_pd_reference(3, ad, vd, v, e, 1.0, 20.0, a), CL_ERR_NONFINITE);
+  CHECK(a[0] == 0.0);
+  CHECK_EQ_INT(cl_pd_reference(3, ad, vd, NULL, e, 1.0, 20.0, a), CL_ERR_NULL);
+}
+
+static void test_status_strings(void)
+{
+  int c;
+  for (c = -8; c <= 1; ++c) {
+    CHECK(cl_status_str(c) != NULL);
+  }
+  CHECK(strcmp(cl_status_str(CL_OK), "ok") == 0);
+  CHECK(cl_workspace_size() == sizeof(cl_workspace));
+}
+
+/* Exactly sized heap buffers, so that AddressSanitizer (SANITIZE=ON) flags any read or write
+ * beyond the dimensions passed in. */
+static void test_exact_size_buffers(void)
+{
+  static const int dims[][2] = {{12, 15}, {15, 15}, {1, 2}, {3, 40}, {40, 40}};
+  int t, i;
+  for (t = 0; t < (int)(sizeof dims / sizeof dims[0]); ++t) {
+    int m = dims[t][0], n = dims[t][1], k = m < n ? m : n;
+    double *J = malloc(sizeof(double) * (size_t)(m * n));
+    double *H = malloc(sizeof(double) * (size_t)(n * n));
+    double *b = malloc(sizeof(double) * (size_t)m);
+    double *C = malloc(sizeof(double) * (size_t)n);
+    double *pd = malloc(sizeof(double) * (size_t)n);
+    double *phidd = malloc(sizeof(double) * (size_t)n);
+    double *tau = malloc(sizeof(double) * (size_t)n);
+    double *sv = malloc(sizeof(double) * (size_t)k);
+    double *N = malloc(sizeof(double) * (size_t)(n * (n - m) + 1));
+    double *Jt = malloc(sizeof(double) * (size_t)(m * n));
+    cl_params p = cl_params_default();
+    cl_workspace *ws = malloc(sizeof *ws);
+    CHECK(J && H && b && C && pd && phidd && tau && sv && N && Jt && ws);
+    if (J && H && b && C && pd && phidd && tau && sv && N && Jt && ws) {
+      rand_mat(J, m, n, 1.0);
+      rand_spd(H, n);
+      rand_mat(b, m, 1, 1.0);
+      rand_mat(C, n, 1, 1.0);
+      rand_mat(pd, n, 1, 1.0);
+      p.k_ns = 1.0;
+      CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, pd, m, n, &p, ws, phidd, tau, NULL), CL_OK);
+      CHECK(resid(J, phidd, b, m, n) < 1e-9);
+      CHECK_EQ_INT(cl_singular_values(J, m, n, &ws->svd, sv, NULL), CL_OK);
+      for (i = 0; i < m * n; ++i) {
+        Jt[(i % n) * m + i / n] = J[i]; /* transpose: n x m */
+      }
+      CHECK_EQ_INT(cl_singular_values(Jt, n, m, &ws->svd, sv, NULL), CL_OK);
+      if (m < n) {
+        CHECK_EQ_INT(cl_nullspace(J, m, n, ws, N), CL_OK);
+      } else {
+        CHECK_EQ_INT(cl_rac_square(J, b, H, C, n, &p, ws, phidd, tau, NULL), CL_OK);
+      }
+      /* singular J: the DLS path */
+      memcpy(J, J + (size_t)(m - 1) * n, sizeof(double) * (size_t)n);
+      if (m > 1) {
+        CHECK_EQ_INT(cl_torque_optimal(J, b, H, C, pd, m, n, &p, ws, phidd, tau, NULL), CL_OK);
+      }
+    }
+    free(J); free(H); free(b); free(C); free(pd); free(phidd); free(tau); free(sv); free(N);
+    free(Jt); free(ws);
+  }
+}
+
+int main(void)
+{
+  test_exact_size_buffers();
+  test_singular_values();
+  test_rac_square();
+  test_torque_optimal();
+  test_pd_reference();
+  test_status_strings();
+  return cl_test_report("test_solvers");
+}
