@@ -4,9 +4,111 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from pathlib import Path
+from typing import Any
 
-from cosim.paths import RESULTS, fmu_path
+from cosim.paths import RESULTS, SCENARIOS, fmu_dir, fmu_path
+
+DEFAULT_SCENARIO = SCENARIOS / "paper_scenario.toml"
+
+
+def _phase_keyed(items: list[str], sep: str, what: str) -> dict[int, list[str]]:
+    """'2=x' / '2:x' -> {2: ['x']}; a bare 'x' applies to every phase (key 0)."""
+    out: dict[int, list[str]] = {}
+    for it in items:
+        head, _, tail = it.partition(sep)
+        if tail and head.isdigit():
+            out.setdefault(int(head), []).append(tail)
+        else:
+            out.setdefault(0, []).append(it)
+    for k in out:
+        if k < 0:
+            raise ValueError(f"{what}: phase numbers start at 1")
+    return out
+
+
+def _parse_params(items: list[str]) -> dict[int, dict[str, Any]]:
+    out: dict[int, dict[str, Any]] = {}
+    for phase, specs in _phase_keyed(items, ":", "--param").items():
+        for s in specs:
+            if "=" not in s:
+                raise ValueError(f"--param {s!r} must look like [PHASE:]NAME=VALUE")
+            name, value = s.split("=", 1)
+            try:
+                v = tomllib.loads(f"v = {value}")["v"]
+            except tomllib.TOMLDecodeError:
+                v = value
+            out.setdefault(phase, {})[name.strip()] = v
+    return out
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.jobs import run_all
+    from cosim.scenario import load
+
+    scn = load(args.scenario, args.set)
+    runs = args.run or ["individual", "coordinated"]
+    controllers = {k: v[-1] for k, v in _phase_keyed(args.controller, "=", "--controller").items()}
+    for spec in controllers.values():
+        if spec.endswith(".fmu") and not Path(spec).exists():
+            raise FileNotFoundError(f"controller FMU not found: {spec}")
+    out = Path(args.out)
+    results, summary = run_all(scn, runs, out, output_interval=args.output_interval,
+                               progress=not args.no_progress, controllers=controllers,
+                               phase_parameters=_parse_params(args.param),
+                               plant_fmu=args.plant)
+    for name, res in results.items():
+        print(f"{name}: {res.steps} steps, wall {res.wall_time:.2f} s (FMUs {res.fmu_time:.2f} s, "
+              f"master {res.overhead_per_step * 1e6:.1f} us/step) -> {out / (name + '.csv')}")
+    print(f"summary: {out / 'summary.csv'}")
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from cosim.scenario import load
+
+    scn = load(args.scenario)
+    print(f"scenario {scn.path}\n  robot {scn.robot}\n  period {scn.period} s")
+    for name, phases in scn.runs.items():
+        print(f"run '{name}':")
+        for i, p in enumerate(phases, 1):
+            extra = f", until {p.until}" if p.until else ""
+            ev = f", then {'+'.join(p.events_at_end)}" if p.events_at_end else ""
+            print(f"  {i}. {p.name}: {p.controller} for {p.duration:g} s{extra}{ev}"
+                  f"{' ' + str(p.parameters) if p.parameters else ''}")
+    print(f"built FMUs in {fmu_dir()}:")
+    for f in sorted(fmu_dir().glob("*.fmu")):
+        print(f"  {f.name}")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for csv in args.csv:
+        df = pd.read_csv(csv)
+        for col in args.y:
+            if col == "tau_norm":
+                from cosim.summary import torque_norm
+
+                ax.plot(df["time"], torque_norm(df), label=f"{Path(csv).stem}: |tau|")
+            elif col not in df.columns:
+                raise ValueError(f"{csv} has no column '{col}'")
+            else:
+                ax.plot(df["time"], df[col], label=f"{Path(csv).stem}: {col}")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+    print(f"wrote {args.out}")
+    return 0
 
 
 def _cmd_demo_plant(args: argparse.Namespace) -> int:
@@ -21,8 +123,11 @@ def _cmd_demo_plant(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
+    fmus = args.fmus or sorted(fmu_dir().glob("*.fmu"))
+    if not fmus:
+        raise FileNotFoundError(f"no FMUs given and none in {fmu_dir()}")
     bad = 0
-    for f in args.fmus:
+    for f in fmus:
         problems = validate_fmu(str(f))
         print(f"{f}: {'OK' if not problems else f'{len(problems)} problem(s)'}")
         for p in problems:
@@ -39,6 +144,41 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True)
 
+    r = sub.add_parser("run", help="run a scenario's runs and write results (CSV, summary, "
+                       "figures, report)")
+    r.add_argument("--scenario", default=str(DEFAULT_SCENARIO),
+                   help="scenario TOML (default: scenarios/paper_scenario.toml)")
+    r.add_argument("--run", action="append", default=[],
+                   help="run to do (repeatable; default: individual and coordinated)")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scenario value, TOML syntax (e.g. control.kp=50)")
+    r.add_argument("--controller", action="append", default=[], metavar="[PHASE=]FMU",
+                   help="swap in a controller FMU (path or built identifier) for every phase "
+                   "or for phase PHASE (1-based)")
+    r.add_argument("--param", action="append", default=[], metavar="[PHASE:]NAME=VALUE",
+                   help="set a controller FMU parameter (e.g. 1:nullspace_damping=2.0)")
+    r.add_argument("--plant", help="plant FMU (default: the built one)")
+    r.add_argument("--out", default=str(RESULTS), help="results folder (default: results/)")
+    r.add_argument("--output-interval", type=float, default=0.01,
+                   help="time between CSV rows, s (default 0.01; summaries use every step)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    ls = sub.add_parser("list", help="list a scenario's runs and the built FMUs")
+    ls.add_argument("--scenario", default=str(DEFAULT_SCENARIO))
+    ls.set_defaults(func=_cmd_list)
+
+    pl = sub.add_parser("plot", help="plot columns of result CSVs against time")
+    pl.add_argument("csv", nargs="+", help="result CSV files")
+    pl.add_argument("--y", action="append", default=[], required=True,
+                    help="column to plot (repeatable); 'tau_norm' for |tau|")
+    pl.add_argument("--out", default="plot.png", help="PNG to write")
+    pl.set_defaults(func=_cmd_plot)
+
+    v = sub.add_parser("validate", help="validate FMUs with fmpy (default: all built ones)")
+    v.add_argument("fmus", nargs="*", type=Path)
+    v.set_defaults(func=_cmd_validate)
+
     d = sub.add_parser("demo-plant", help="run the plant FMU open loop under constant torques")
     d.add_argument("--fmu", help="plant FMU (default: the built one)")
     d.add_argument("--duration", type=float, default=3.0, help="simulated time, s (default 3)")
@@ -47,20 +187,25 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default=str(RESULTS / "plant_constant_torque.csv"),
                    help="CSV to write (default results/plant_constant_torque.csv)")
     d.set_defaults(func=_cmd_demo_plant)
-
-    v = sub.add_parser("validate", help="validate FMUs with fmpy")
-    v.add_argument("fmus", nargs="+", type=Path)
-    v.set_defaults(func=_cmd_validate)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from cosim.fmu import FmuError
+    from cosim.master import RunError
+    from cosim.scenario import ScenarioError
+
     try:
         return int(args.func(args))
-    except (FileNotFoundError, ValueError) as e:
-        print(f"cosim: error: {e}", file=sys.stderr)
+    except (FileNotFoundError, ValueError, KeyError, ScenarioError, FmuError) as e:
+        msg = e.args[0] if isinstance(e, KeyError) and e.args else e
+        print(f"cosim: error: {msg}", file=sys.stderr)
         return 2
+    except RunError as e:
+        print(f"cosim: error: {e} (partial results written as <run>.failed.csv)",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -49,11 +49,13 @@ def test_only_fmi_functions_are_exported(fmu: Path, tmp_path: Path) -> None:
                          capture_output=True, text=True, check=True).stdout
     syms = {line.split()[-1] for line in out.splitlines() if " T " in line}
     assert syms, "no exported functions"
-    assert all(s.startswith("fmi2") for s in syms), sorted(s for s in syms if not s.startswith("fmi2"))
+    foreign = sorted(s for s in syms if not s.startswith("fmi2"))
+    assert not foreign, foreign
     assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate"} <= syms
 
 
 @pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
 def test_guid_is_derived_not_typed(fmu: Path) -> None:
     md = read_model_description(str(fmu))
-    assert re.fullmatch(r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}", md.guid)
+    uuid = r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}"
+    assert re.fullmatch(uuid, md.guid)

@@ -1,0 +1,96 @@
+"""Scenario files: the paper's numbers are kept exactly, and bad input is caught with a message
+that names it."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim import scenario as sc
+from cosim.paths import SCENARIOS
+
+PAPER = SCENARIOS / "paper_scenario.toml"
+
+
+def test_paper_scenario_numbers_reach_the_plant_parameters_exactly() -> None:
+    raw = tomllib.loads(PAPER.read_text())
+    s = sc.load(PAPER)
+    p = s.plant_parameters()
+    q = raw["initial"]["arm1_q_deg"] + raw["initial"]["arm2_q_deg"] + raw["initial"]["rw_q_deg"]
+    assert [p[f"q_start[{i + 1}]"] for i in range(15)] == list(np.deg2rad(q))
+    assert [p[f"grasp2.r_start[{i + 1}]"] for i in range(3)] == raw["target"]["grasp_point_arm2"]
+    assert p["target.mass"] == raw["target"]["mass"]
+    assert s.period == raw["control"]["period"]
+    runs = s.runs
+    assert [ph.duration for ph in runs["coordinated"]] == [
+        raw["path"]["phase1_duration"], raw["path"]["phase2_duration"]]
+    assert runs["coordinated"][0].events_at_end == ["grasp"]
+    assert runs["individual"][0].duration == raw["path"]["individual_duration"]
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    (tmp_path / "dual_arm_space_robot.urdf").write_bytes(
+        (SCENARIOS / "dual_arm_space_robot.urdf").read_bytes())
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("[control]", "[control]\nkq = 1.0"), "control.kq"),
+        (("[target]", "[target]\ncolour = 'red'"), "target.colour"),
+        (("period = 0.001", "period = 0.0"), "control.period must be positive"),
+        (("phase1_duration = 12.0", "phase1_duration = -1.0"), "path.phase1_duration"),
+        (("mass = 20.0", "mass = 'heavy'"), "target.mass must be a number"),
+        (("size = [0.3, 0.6, 0.4]", "size = [0.3, 0.6]"), "target.size must be a list of 3"),
+        (('robot = "dual_arm_space_robot.urdf"', 'robot = "missing.urdf"'), "does not exist"),
+    ],
+)
+def test_bad_scenarios_are_rejected_with_the_key_named(tmp_path: Path, edit: tuple[str, str],
+                                                       message: str) -> None:
+    text = PAPER.read_text()
+    assert edit[0] in text
+    f = _write(tmp_path, text.replace(edit[0], edit[1], 1))
+    with pytest.raises(sc.ScenarioError, match=message.replace("(", r"\(")):
+        sc.load(f)
+
+
+def test_custom_runs_and_their_errors(tmp_path: Path) -> None:
+    base = PAPER.read_text()
+    good = base + """
+[runs.short]
+[[runs.short.phases]]
+name = "reach"
+controller = "rac_controller"
+duration = 0.5
+until = "hand1_at_goal"
+events_at_end = ["grasp"]
+parameters = { kp = 50.0 }
+"""
+    s = sc.load(_write(tmp_path, good))
+    ph = s.runs["short"][0]
+    assert (ph.name, ph.duration, ph.until, ph.parameters) == ("reach", 0.5, "hand1_at_goal",
+                                                               {"kp": 50.0})
+    for bad, msg in [("duration = 0.5", "duration = 0"), ("until = \"hand1_at_goal\"",
+                                                          "until = \"never\"")]:
+        with pytest.raises(sc.ScenarioError):
+            sc.load(_write(tmp_path, good.replace(bad, msg)))
+    with pytest.raises(sc.ScenarioError, match="unknown key"):
+        sc.load(_write(tmp_path, good.replace("name = \"reach\"", "nmae = \"reach\"")))
+
+
+def test_overrides() -> None:
+    s = sc.load(PAPER, ["control.kp=50", "path.phase1_duration=6.0",
+                        "initial.base_position=[0.1, 0.0, 0.0]"])
+    assert s.data["control"]["kp"] == 50.0
+    assert s.runs["coordinated"][0].duration == 6.0
+    assert s.plant_parameters()["base.r_start[1]"] == 0.1
+    with pytest.raises(sc.ScenarioError, match="unknown key"):
+        sc.load(PAPER, ["control.kpp=50"])
+    with pytest.raises(sc.ScenarioError, match="must be positive"):
+        sc.load(PAPER, ["control.period=-0.001"])
