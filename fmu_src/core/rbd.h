@@ -29,6 +29,7 @@
  * - Generalized velocity u (length nv = 6 + ndof) = (v0[3], w0[3], phidot[ndof]):
  *   v0 = linear velocity of the base frame origin, w0 = base angular velocity, both in the inertial
  *   (world) frame, as in the paper (section 2.1: "all vectors are described in the inertial frame").
+ *   udot is the plain time derivative of u: udot[0..2] is the acceleration of the base origin.
  * - Generalized force Q (length nv) = (f0[3], n0[3], tau[ndof]): the force on the base (world frame)
  *   and the moment about the base frame origin (world frame) that are dual to (v0, w0), then joint
  *   torques / forces.
@@ -36,6 +37,9 @@
  * - Rotation matrices map body coordinates to world coordinates: x_world = R x_body + p.
  * - Quaternions are (w, x, y, z), unit norm, and represent the same rotation as R.
  * - No gravity: the system is in orbital free fall.
+ * - All functions are reentrant: the model is read-only, everything else lives in rbd_data or the
+ *   caller's arrays. Nothing allocates (rbd_model_load_urdf uses the heap only for URDF files
+ *   larger than 64 KiB, and frees it before returning).
  */
 #ifndef RBD_H
 #define RBD_H
@@ -117,7 +121,7 @@ typedef struct {
   double scratch_d[RBD_MAX_BODIES];
   double scratch_uu[RBD_MAX_BODIES];
   double scratch_M[RBD_MAX_NV * RBD_MAX_NV];
-  double scratch_S[RBD_MAX_BODIES][6];
+  double scratch_S[RBD_MAX_BODIES][6];  /* joint motion subspaces (aba.c) */
 } rbd_data;
 
 /* ---- model (urdf.c, model.c) ------------------------------------------------------------- */
@@ -213,10 +217,12 @@ typedef struct {
   double y[6];
 } rbd_base_elim;
 
-/* Returns 0, or -1 if Mbb is not positive definite. Uses SUNDIALS' dense Cholesky. */
+/* X is row-major: X[r * ndof + j]. c may be NULL (y = 0). Returns 0, or -1 if Mbb is not
+ * positive definite. Uses SUNDIALS' dense Cholesky. */
 int rbd_base_elim_compute(const rbd_model *model, const double *M, const double *c,
                           rbd_base_elim *elim);
-/* H* = Mmm - Mmb X (ndof x ndof), C* = cm - Mmb y (ndof): eq. (23), tau = H* phiddot + C*. */
+/* H* = Mmm - Mmb X (ndof x ndof), C* = cm - Mmb y (ndof): eq. (23), tau = H* phiddot + C*.
+ * H* is returned exactly symmetric. Either output may be NULL; c may be NULL (= 0). */
 void rbd_calc_gh(const rbd_model *model, const double *M, const double *c,
                  const rbd_base_elim *elim, double *Hstar, double *Cstar);
 /* Generalized Jacobian J* = Jm - Jb X (6 x ndof), eq. (22), of the task with Jacobian J (6 x nv). */
@@ -228,12 +234,16 @@ void rbd_calc_gj(const rbd_model *model, const rbd_base_elim *elim, const double
 void rbd_calc_gj_bias(const rbd_model *model, const rbd_base_elim *elim, const double *J,
                       const double Jdotu[6], double bias[6]);
 /* Base angular velocity task, eq. (19): w0 = J_omega phidot (3 x ndof) at zero momentum, and
- * its dynamically consistent acceleration bias (3): w0dot = J_omega phiddot + bias. */
+ * its dynamically consistent acceleration bias (3): w0dot = J_omega phiddot + bias. That is
+ * J_omega = -X[3..5][:] and bias = -y[3..5]. Either output may be NULL. */
 void rbd_calc_jw(const rbd_model *model, const rbd_base_elim *elim, double *Jw, double bias[3]);
 
 /* ---- small 3-D helpers (rbd_math.h has the inline ones) ---------------------------------- */
+/* q (w, x, y, z) need not be normalised (a zero or non-finite q gives the identity). */
 void rbd_quat_to_R(const double q[4], double R[9]);
+/* Shepperd's method; the result is unit and has w >= 0. */
 void rbd_R_to_quat(const double R[9], double q[4]);
+/* URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll). */
 void rbd_rpy_to_R(double roll, double pitch, double yaw, double R[9]);
 
 #ifdef __cplusplus
