@@ -16,7 +16,7 @@ def write_csv_atomic(df: pd.DataFrame, path: str | Path, *, float_format: str = 
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", newline="") as f:
-            df.to_csv(f, index=False, float_format=float_format)
+            df.to_csv(f, index=False, float_format=float_format, na_rep="nan")
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -21,8 +21,11 @@ def vec(df: pd.DataFrame, name: str, n: int = 3) -> np.ndarray:
 def attitude_error_deg(df: pd.DataFrame, q_ref: np.ndarray) -> np.ndarray:
     """Rotation angle (deg) between the base orientation and q_ref (w, x, y, z)."""
     q = vec(df, "base.quat", 4)
-    c = np.clip(np.abs(q @ q_ref), 0.0, 1.0)
-    return np.degrees(2.0 * np.arccos(c))
+    w0, v0 = q_ref[0], q_ref[1:]
+    # relative rotation q_ref^-1 (x) q; its angle 2 atan2(|vec|, |w|) keeps tiny angles exact
+    w = q[:, 0] * w0 + q[:, 1:] @ v0
+    v = w0 * q[:, 1:] - q[:, :1] * v0 - np.cross(v0, q[:, 1:])
+    return np.degrees(2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w)))
 
 
 def _max_diag(seg: pd.DataFrame, suffix: str) -> float:

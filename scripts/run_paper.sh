@@ -4,4 +4,4 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "${root}"
 bash scripts/setup.sh
-.venv/bin/cosim demo-plant "$@"
+.venv/bin/cosim run "$@"
