@@ -1,46 +1,91 @@
 #!/usr/bin/env bash
-# Give CMake a working SUNDIALS 6.x prefix and print its CMake config directory on stdout.
+# Give CMake a working SUNDIALS 6.4 prefix and print its CMake config directory on stdout
+# (everything else goes to stderr).
 #
-# 1. If the system already has SUNDIALS' CMake package (libsundials-dev installed), use it.
-# 2. Otherwise unpack Debian's libsundials-dev and its runtime library packages into a
-#    project-local prefix (build/deps/sundials). Debian's libsundials-dev depends on MPI, PETSc
-#    and hypre (about 1 GB); we only need the serial CVODE, the dense routines and the static
-#    archives, so we extract the packages with dpkg -x instead of installing them. The CMake
-#    package in that prefix is relocatable (it computes its prefix from its own location).
+# 1. $SUNDIALS_DIR, if it points at a SUNDIALSConfig.cmake: the user's own SUNDIALS.
+# 2. Debian 12's SUNDIALS 6.4.1 source package, built here (about 10 s: CVODE and the serial
+#    vector only) as optimised, position-independent static libraries into build/deps/.
+#    Debian's binary libsundials-dev ships its static archives unoptimised (-O0), which makes
+#    CVODE's vector operations about four times slower, and it depends on MPI, PETSc and hypre
+#    (about 1 GB) that we do not use.
+# 3. Fallback when the source package cannot be fetched: Debian's libsundials-dev and its
+#    runtime packages unpacked with dpkg -x into build/deps/sundials (no dependencies pulled;
+#    its CMake package is relocatable).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 multiarch="$(gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)"
+deps="${root}/build/deps"
 
-sys_cfg="/usr/lib/${multiarch}/cmake/sundials"
-if [[ -f "${sys_cfg}/SUNDIALSConfig.cmake" && -f "/usr/lib/${multiarch}/libsundials_cvode.a" ]]; then
-  echo "${sys_cfg}"
+if [[ -n "${SUNDIALS_DIR:-}" && -f "${SUNDIALS_DIR}/SUNDIALSConfig.cmake" ]]; then
+  echo "${SUNDIALS_DIR}"
   exit 0
 fi
 
-prefix="${root}/build/deps/sundials"
+# ---- 2. optimised build of Debian's source package ---------------------------------------------
+opt_prefix="${deps}/sundials-opt"
+opt_cfg="${opt_prefix}/lib/cmake/sundials"
+if [[ -f "${opt_cfg}/SUNDIALSConfig.cmake" && -f "${opt_prefix}/lib/libsundials_cvode.a" ]]; then
+  echo "${opt_cfg}"
+  exit 0
+fi
+
+build_from_source() {
+  local src="${deps}/sundials-src"
+  local apt_opts=(-o "Dir::Etc::SourceList=${src}/sources.list" -o "Dir::Etc::SourceParts=/dev/null"
+                  -o "Dir::State::Lists=${src}/lists" -o "Dir::Cache=${src}/cache")
+  mkdir -p "${src}/lists/partial" "${src}/cache/archives/partial"
+  # A project-local apt configuration: the system's sources are not touched.
+  echo "deb-src [signed-by=/usr/share/keyrings/debian-archive-keyring.gpg] http://deb.debian.org/debian bookworm main" \
+    > "${src}/sources.list"
+  (
+    cd "${src}"
+    apt-get "${apt_opts[@]}" update -qq
+    apt-get "${apt_opts[@]}" source --download-only sundials=6.4.1+dfsg1-3
+  ) >&2 || return 1
+  rm -rf "${src}/tree" && mkdir -p "${src}/tree"
+  tar -xf "${src}"/sundials_6.4.1+dfsg1.orig.tar.xz -C "${src}/tree" --strip-components=1 || return 1
+  cmake -S "${src}/tree" -B "${src}/build" -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_INSTALL_PREFIX="${opt_prefix}" -DCMAKE_INSTALL_LIBDIR=lib \
+    -DBUILD_SHARED_LIBS=OFF -DBUILD_STATIC_LIBS=ON -DCMAKE_POSITION_INDEPENDENT_CODE=ON \
+    -DBUILD_CVODE=ON -DBUILD_ARKODE=OFF -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF \
+    -DBUILD_KINSOL=OFF -DEXAMPLES_ENABLE_C=OFF -DEXAMPLES_INSTALL=OFF -DENABLE_MPI=OFF \
+    -DENABLE_OPENMP=OFF -DBUILD_FORTRAN_MODULE_INTERFACE=OFF >&2 || return 1
+  cmake --build "${src}/build" -j "$(nproc)" >&2 || return 1
+  cmake --install "${src}/build" >&2 || return 1
+  [[ -f "${opt_cfg}/SUNDIALSConfig.cmake" ]]
+}
+
+echo "provision_sundials: building SUNDIALS 6.4.1 (Debian source package) into ${opt_prefix}" >&2
+if build_from_source; then
+  echo "${opt_cfg}"
+  exit 0
+fi
+echo "provision_sundials: the source build failed; unpacking Debian's binary packages" >&2
+
+# ---- 3. Debian's binary packages, unpacked ---------------------------------------------------
+prefix="${deps}/sundials"
 cfg="${prefix}/usr/lib/${multiarch}/cmake/sundials"
 if [[ -f "${cfg}/SUNDIALSConfig.cmake" && -f "${prefix}/usr/lib/${multiarch}/libsundials_cvode.a" ]]; then
   echo "${cfg}"
   exit 0
 fi
-
 # The CMake targets file checks that every library it names exists, so the runtime packages
-# of every component are unpacked too (they are small: about 3 MB in all).
+# of every component are unpacked too (about 3 MB in all).
 pkgs=(libsundials-dev libsundials-arkode5 libsundials-cvode6 libsundials-cvodes6 libsundials-ida6
       libsundials-idas5 libsundials-kinsol6 libsundials-nvecserial6 libsundials-nvecparallel-mpi6
       libsundials-nvecparallel-pthread6 libsundials-nvecparallel-openmp6
       libsundials-nvecparallel-hypre6 libsundials-nvecparallel-petsc6 libsundials-sunlinsol3
       libsundials-sunmatrix4)
-debs="${root}/build/deps/debs"
+debs="${deps}/debs"
 mkdir -p "${debs}" "${prefix}"
 (
   cd "${debs}"
-  if ! apt-get download "${pkgs[@]}" >&2 2>/dev/null; then
+  if ! apt-get download "${pkgs[@]}" 2>/dev/null; then
     echo "provision_sundials: refreshing the apt package lists" >&2
-    apt-get update -qq >&2
-    apt-get download "${pkgs[@]}" >&2
+    apt-get update -qq
+    apt-get download "${pkgs[@]}"
   fi
-)
+) >&2
 for deb in "${debs}"/*.deb; do
   dpkg -x "${deb}" "${prefix}"
 done
