@@ -46,7 +46,6 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
     mirror = h1 * np.array([1.0, -1.0, 1.0])
     sym_err_end = float(np.linalg.norm(mirror[-1] - h2[-1]))
     ratio_abs = sa["E_abs_J"] / si["E_abs_J"]
-    ratio_work = sa["work_J"] / si["work_J"] if si["work_J"] != 0 else float("nan")
 
     def verdict(ok: bool, yes: str = "reproduced", no: str = "NOT reproduced") -> str:
         return yes if ok else no
@@ -94,8 +93,10 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
         ("Section 4: the energy of the coordinated control (phases I + II) is about one "
          "third of the individual one",
          f"E_abs (integral of sum abs(tau_i qd_i)): {sa['E_abs_J']:.4g} J vs "
-         f"{si['E_abs_J']:.4g} J, ratio {ratio_abs:.3f}; signed work (integral of tau . qd): "
-         f"{sa['work_J']:.4g} J vs {si['work_J']:.4g} J, ratio {ratio_work:.3f}",
+         f"{si['E_abs_J']:.4g} J, ratio {ratio_abs:.3f}. The signed work (integral of "
+         f"tau . qd) is only the change of kinetic energy, near zero for rest-to-rest motions "
+         f"({sa['work_J']:.2g} J and {si['work_J']:.2g} J), so the paper's energy "
+         f"consumption must be the absolute one",
          v_energy),
         ("Momentum is conserved (free flying)",
          f"max abs(P) {sa['max_P_norm_kgm_s']:.1e} kg m/s, max abs(L) "
