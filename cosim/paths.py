@@ -11,6 +11,8 @@ RESULTS = ROOT / "results"
 
 #: The FMUs this project builds (scripts/build_fmus.sh), by short name.
 FMU_NAMES = {"plant": "space_robot_plant"}
+FMU_NAMES["rac"] = "rac_controller"  # eq. (25), individual resolved acceleration control
+FMU_NAMES["torque_optimal"] = "torque_optimal_controller"  # eqs. (26)-(32), parameter `phase`
 
 
 def build_dir() -> Path:

@@ -1,0 +1,708 @@
+/* task.c -- robot-side task quantities, FMI variables, input checks, latching and diagnostics
+ * shared by the controller FMUs (see task.h). */
+#include "task.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "scenario_defaults.h"
+
+#define DEG (3.14159265358979323846 / 180.0)
+#define CTL_SLIP_WARN 1e-3 /* m */
+
+/* ---- small helpers ------------------------------------------------------------------------ */
+
+static double norm3(const double a[3]) { return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+
+static double dist3(const double a[3], const double b[3]) {
+  double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return norm3(d);
+}
+
+/* y = R x, y = R^T x (row-major 3x3) */
+static void mv3(const double R[9], const double x[3], double y[3]) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
+}
+static void mtv3(const double R[9], const double x[3], double y[3]) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[i] * x[0] + R[3 + i] * x[1] + R[6 + i] * x[2];
+}
+/* C = A^T B */
+static void mtm3(const double A[9], const double B[9], double C[9]) {
+  int i, j;
+  for (i = 0; i < 3; ++i)
+    for (j = 0; j < 3; ++j) C[3 * i + j] = A[i] * B[j] + A[3 + i] * B[3 + j] + A[6 + i] * B[6 + j];
+}
+
+/* y (rows) = A (rows x cols, row-major) x */
+static void matvec(const double *A, const double *x, int rows, int cols, double *y) {
+  int i, j;
+  for (i = 0; i < rows; ++i) {
+    double s = 0.0;
+    for (j = 0; j < cols; ++j) s += A[(size_t)i * (size_t)cols + j] * x[j];
+    y[i] = s;
+  }
+}
+
+/* Normalised copy of a quaternion; -1 if its norm is not usable. */
+static int unit_quat(const double q[4], double out[4]) {
+  double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  int k;
+  if (!(s > 1e-6)) return -1;
+  for (k = 0; k < 4; ++k) out[k] = q[k] / s;
+  return 0;
+}
+
+/* a_ref - bias for one 3-row block: a_d + kd (v_d - v) + kp e - bias */
+static void pd_block(const ctl_data *d, const double a_d[3], const double v_d[3], const double v[3],
+                     const double e[3], const double bias[3], double out[3]) {
+  int i;
+  for (i = 0; i < 3; ++i) out[i] = a_d[i] + d->kd * (v_d[i] - v[i]) + d->kp * e[i] - bias[i];
+}
+
+static void copy_rows(const double *src, int row0, int n, double *dst) {
+  memcpy(dst, src + (size_t)row0 * (size_t)n, 3 * (size_t)n * sizeof(double));
+}
+
+cl_params ctl_params(const ctl_data *d) {
+  cl_params p = cl_params_default();
+  p.eps = d->dls_eps;
+  p.lambda_max = d->dls_lambda_max;
+  p.k_ns = d->law == CTL_LAW_TORQUE_OPTIMAL ? d->k_ns : 0.0;
+  return p;
+}
+
+/* ---- variables ------------------------------------------------------------------------------ */
+
+int ctl_build(fmu_instance *inst, const char *resource_dir, const ctl_variant *variant) {
+  ctl_data *d = (ctl_data *)inst->data;
+  char path[1200], err[256];
+  const char *jn[RBD_MAX_DOF];
+  static const double q_deg[] = SCN_Q_START_DEG, base_q[] = SCN_BASE_QUAT_WXYZ,
+                      base_r[] = SCN_BASE_POSITION, tsize[] = SCN_TARGET_SIZE,
+                      tc[] = SCN_TARGET_CENTER, tq[] = SCN_TARGET_QUAT_WXYZ,
+                      g1[] = SCN_GRASP_POINT_ARM1, g2[] = SCN_GRASP_POINT_ARM2;
+  const cl_params dp = cl_params_default();
+  int n, i, k, vr_first;
+  const int to = variant->law == CTL_LAW_TORQUE_OPTIMAL;
+
+  snprintf(path, sizeof path, "%srobot.urdf", resource_dir);
+  if (rbd_model_load_urdf(&d->robot, path, err, sizeof err) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "cannot load robot %s: %s", path, err);
+    return -1;
+  }
+  n = d->n = d->robot.ndof;
+  d->law = (int)variant->law;
+  for (i = 0; i < n; ++i) jn[i] = d->robot.bodies[i + 1].joint_name;
+
+  /* start values: parameters from the scenario, inputs at the scenario's initial state */
+  d->phase = variant->has_phase ? variant->default_phase : 0;
+  d->kp = SCN_KP;
+  d->kd = SCN_KD;
+  d->duration = variant->default_duration;
+  memcpy(d->goal[0], g1, sizeof g1);
+  memcpy(d->goal[1], g2, sizeof g2);
+  snprintf(d->hand_link[0], FMU_STRING_LEN, "%s", "arm1_hand");
+  snprintf(d->hand_link[1], FMU_STRING_LEN, "%s", "arm2_hand");
+  d->model_urdf[0] = '\0';
+  d->target_mass = SCN_TARGET_MASS;
+  memcpy(d->target_size, tsize, sizeof tsize);
+  d->dls_eps = dp.eps;
+  d->dls_lambda_max = dp.lambda_max;
+  d->k_ns = 0.0;
+  memcpy(d->base_r, base_r, sizeof base_r);
+  memcpy(d->base_quat, base_q, sizeof base_q);
+  if (n == SCN_Q_START_N)
+    for (i = 0; i < n; ++i) d->q[i] = q_deg[i] * DEG;
+  memcpy(d->target_r, tc, sizeof tc);
+  memcpy(d->target_quat, tq, sizeof tq);
+  memcpy(d->grasp_r[0], g1, sizeof g1);
+  memcpy(d->grasp_r[1], g2, sizeof g2);
+
+  /* inputs: exactly the plant's output names and units */
+  fmu_var_add_real_array(inst, "base.r", 3, FMU_INPUT, FMU_CONTINUOUS, "m", NULL,
+                         "Base position, inertial frame (plant output base.r)", NULL, d->base_r);
+  fmu_var_add_real_array(inst, "base.quat", 4, FMU_INPUT, FMU_CONTINUOUS, "1", NULL,
+                         "Base orientation, unit quaternion (w, x, y, z) (plant output base.quat)",
+                         NULL, d->base_quat);
+  fmu_var_add_real_array(inst, "base.v", 3, FMU_INPUT, FMU_CONTINUOUS, "m/s", NULL,
+                         "Base linear velocity, inertial frame (plant output base.v)", NULL,
+                         d->base_v);
+  fmu_var_add_real_array(inst, "base.w", 3, FMU_INPUT, FMU_CONTINUOUS, "rad/s", NULL,
+                         "Base angular velocity, inertial frame (plant output base.w)", NULL,
+                         d->base_w);
+  fmu_var_add_real_array(inst, "q", n, FMU_INPUT, FMU_CONTINUOUS, "rad", "deg",
+                         "Joint angle (plant output q)", jn, d->q);
+  fmu_var_add_real_array(inst, "qd", n, FMU_INPUT, FMU_CONTINUOUS, "rad/s", NULL,
+                         "Joint rate (plant output qd)", jn, d->qd);
+  fmu_var_add_real_array(inst, "target.r", 3, FMU_INPUT, FMU_CONTINUOUS, "m", NULL,
+                         "Target centre, inertial frame (plant output target.r; used by phase II)",
+                         NULL, d->target_r);
+  fmu_var_add_real_array(inst, "target.quat", 4, FMU_INPUT, FMU_CONTINUOUS, "1", NULL,
+                         "Target orientation, unit quaternion (w, x, y, z) (plant output "
+                         "target.quat; used by phase II)",
+                         NULL, d->target_quat);
+  fmu_var_add_real_array(inst, "grasp1.r", 3, FMU_INPUT, FMU_CONTINUOUS, "m", NULL,
+                         "Grasp point of hand 1 on the target, inertial frame (plant output "
+                         "grasp1.r; diagnostics only)",
+                         NULL, d->grasp_r[0]);
+  fmu_var_add_real_array(inst, "grasp2.r", 3, FMU_INPUT, FMU_CONTINUOUS, "m", NULL,
+                         "Grasp point of hand 2 on the target, inertial frame (plant output "
+                         "grasp2.r; latched on hand 1's body at the start of phase II)",
+                         NULL, d->grasp_r[1]);
+
+  /* parameters */
+  if (variant->has_phase)
+    fmu_var_add(inst, "phase", FMU_INTEGER, FMU_PARAMETER, FMU_FIXED, NULL, NULL,
+                "1: phase I (eqs. 26-31: hand 1 position and orientation, hand 2 orientation, "
+                "base attitude); 2: phase II (eq. 32: target held by hand 1, hand 2 to its grasp "
+                "point on it)",
+                &d->phase);
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "1/s2", NULL,
+                   "Proportional feedback gain on every task (position, orientation, attitude)",
+                   &d->kp, "kp");
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "1/s", NULL,
+                   "Derivative feedback gain on every task", &d->kd, "kd");
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "s", NULL,
+                   to ? "Duration of the quintic rest-to-rest path from the controller's first "
+                        "step (0: the scenario's phase1_duration for phase 1, phase2_duration "
+                        "for phase 2)"
+                      : "Duration of the quintic rest-to-rest paths from the controller's first "
+                        "step",
+                   &d->duration, "duration");
+  fmu_var_add_real_array(inst, "goal1.r", 3, FMU_PARAMETER, FMU_FIXED, "m", NULL,
+                         "End of hand 1's straight-line path (its grasp point), inertial frame",
+                         NULL, d->goal[0]);
+  fmu_var_add_real_array(inst, "goal2.r", 3, FMU_PARAMETER, FMU_FIXED, "m", NULL,
+                         to ? "End of hand 2's path (its grasp point), inertial frame; not used "
+                              "by phases I and II (hand 2's position is not a task there)"
+                            : "End of hand 2's straight-line path (its grasp point), inertial "
+                              "frame",
+                         NULL, d->goal[1]);
+  fmu_var_add(inst, "hand1.link", FMU_STRING, FMU_PARAMETER, FMU_FIXED, NULL, NULL,
+              "URDF link of hand 1 (its frame origin is the controlled point)", d->hand_link[0]);
+  fmu_var_add(inst, "hand2.link", FMU_STRING, FMU_PARAMETER, FMU_FIXED, NULL, NULL,
+              "URDF link of hand 2", d->hand_link[1]);
+  if (to) {
+    fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "kg", NULL,
+                     "Target box mass, added to hand 1's body in the phase-II model",
+                     &d->target_mass, "target.mass");
+    fmu_var_add_real_array(inst, "target.size", 3, FMU_PARAMETER, FMU_FIXED, "m", NULL,
+                           "Target box edge lengths along its x, y, z axes (phase-II model)", NULL,
+                           d->target_size);
+  }
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "1", NULL,
+                   "Damped least squares: used when the smallest singular value of the stacked "
+                   "task Jacobian J* is below dls.eps (0 disables)",
+                   &d->dls_eps, "dls.eps");
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "1", NULL,
+                   "Damped least squares: maximum damping lambda_max, lambda^2 = lambda_max^2 "
+                   "(1 - (sigma_min / dls.eps)^2) below dls.eps",
+                   &d->dls_lambda_max, "dls.lambda_max");
+  if (to)
+    fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "1/s", NULL,
+                     "Null-space joint-rate damping k_ns: phiddot += -k_ns N N^T qd (0: the "
+                     "paper's torque-optimal law)",
+                     &d->k_ns, "nullspace_damping");
+  fmu_var_add(inst, "model.urdf", FMU_STRING, FMU_PARAMETER, FMU_FIXED, NULL, NULL,
+              "The controller's robot model: empty = resources/robot.urdf (the plant's), else "
+              "the path of another URDF with the same joint count (model-error studies)",
+              d->model_urdf);
+
+  /* outputs: computed in fmi2DoStep(t, h) from the inputs at t, held over [t, t + h); none
+   * depends directly on an input (no algebraic loop with the plant) */
+  vr_first = fmu_var_add_real_array(inst, "tau", n, FMU_OUTPUT, FMU_CONTINUOUS, "N.m", NULL,
+                                    "Joint torque command (plant input tau)", jn, d->tau);
+  for (k = 0; k < 2; ++k) {
+    char name[48], desc[200];
+    snprintf(name, sizeof name, "ctrl.hand%d.r_d", k + 1);
+    snprintf(desc, sizeof desc,
+             "Desired position of hand %d, inertial frame (= ctrl.hand%d.r where hand %d's "
+             "position is not a task)",
+             k + 1, k + 1, k + 1);
+    fmu_var_add_real_array(inst, name, 3, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL, desc, NULL,
+                           d->hand_r_d[k]);
+    snprintf(name, sizeof name, "ctrl.hand%d.r", k + 1);
+    snprintf(desc, sizeof desc, "Position of hand %d from the controller's model (FK of the inputs)",
+             k + 1);
+    fmu_var_add_real_array(inst, name, 3, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL, desc, NULL,
+                           d->hand_r[k]);
+  }
+  fmu_var_add_real_array(inst, "ctrl.e_d", 3, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                         "Phase II: desired e (general quintic to 0); elsewhere = ctrl.e", NULL,
+                         d->e_d);
+  fmu_var_add_real_array(inst, "ctrl.e", 3, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                         "e = p_t - p_hand2: phase II, p_t = arm 2's grasp point on the held "
+                         "target (controller's model); elsewhere p_t = input grasp2.r",
+                         NULL, d->e);
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "|r_d - r| of hand 1 where its position is a task, else 0", &d->err_pos[0],
+                   "ctrl.err.hand1_pos");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "rad", "deg",
+                   "|rotation-vector error| of hand 1's orientation (held at the start)",
+                   &d->err_rot[0], "ctrl.err.hand1_rot");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "|r_d - r| of hand 2 where its position is a task, else 0", &d->err_pos[1],
+                   "ctrl.err.hand2_pos");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "rad", "deg",
+                   "|rotation-vector error| of hand 2's orientation (held at the start)",
+                   &d->err_rot[1], "ctrl.err.hand2_rot");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "rad", "deg",
+                   "|rotation-vector error| of the base attitude (held at the start)",
+                   &d->err_base, "ctrl.err.base_att");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "Phase II: |e_d - e|; elsewhere 0", &d->err_e, "ctrl.err.e");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "|grasp1.r - hand 1 position| (inputs and the controller's FK)", &d->dist[0],
+                   "ctrl.dist.hand1");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "|grasp2.r - hand 2 position| (inputs and the controller's FK)", &d->dist[1],
+                   "ctrl.dist.hand2");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "N.m", NULL, "|tau|", &d->tau_norm,
+                   "ctrl.tau_norm");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "1", NULL,
+                   "Smallest singular value of the stacked task Jacobian J* (m/rad and 1 rows)",
+                   &d->sigma_min, "ctrl.sigma_min");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "1", NULL,
+                   "1 if this step used the damped least-squares solution (ctrl.sigma_min < "
+                   "dls.eps), else 0",
+                   &d->dls_active, "ctrl.dls_active");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "1", NULL,
+                   "Damping lambda used by this step (0 when ctrl.dls_active = 0)",
+                   &d->dls_lambda, "ctrl.dls_lambda");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "rad/s", NULL,
+                   "|N N^T qd|: joint rate in the null space of J* (0 for the square eq. 25)",
+                   &d->null_rate, "ctrl.null_rate_norm");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, NULL, NULL,
+                   "|J* phiddot - (a_ref - bias)|: round-off, or the damped least-squares "
+                   "tracking error (m/s2 and rad/s2 rows)",
+                   &d->task_residual, "ctrl.task_residual");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "m", NULL,
+                   "Phase II: |target.r - the target centre the controller's model holds on hand "
+                   "1's body| (0 while the target is rigidly held; a warning is logged once "
+                   "above 1 mm); elsewhere 0",
+                   &d->target_slip, "ctrl.target_slip");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "1", NULL,
+                   "Control law: 0 = eq. (25) individual, 1 = phase I, 2 = phase II",
+                   &d->phase_out, "ctrl.phase");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "s", NULL, "Path duration in effect",
+                   &d->duration_out, "ctrl.duration");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "s", NULL,
+                   "Start time latched at the first step", &d->t0_out, "ctrl.t0");
+  fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "1", NULL,
+                   "0 until the first fmi2DoStep has latched the start, then 1", &d->started_out,
+                   "ctrl.started");
+  if (vr_first >= 0) fmu_var_set_no_deps(inst, vr_first, inst->vt.nvars - vr_first);
+  return inst->vt.overflow ? -1 : 0;
+}
+
+int ctl_runtime_create(fmu_instance *inst) {
+  ctl_runtime *rt = (ctl_runtime *)fmu_calloc(inst, 1, sizeof *rt);
+  if (!rt) return -1;
+  inst->runtime = rt;
+  return 0;
+}
+
+void ctl_runtime_free(fmu_instance *inst) {
+  if (inst->runtime) fmu_free(inst, inst->runtime);
+  inst->runtime = NULL;
+}
+
+/* ---- initialisation -------------------------------------------------------------------------- */
+
+static void reset_outputs(ctl_data *d) {
+  memset(d->tau, 0, sizeof d->tau);
+  memset(d->hand_r_d, 0, sizeof d->hand_r_d);
+  memset(d->hand_r, 0, sizeof d->hand_r);
+  memset(d->e_d, 0, sizeof d->e_d);
+  memset(d->e, 0, sizeof d->e);
+  d->err_pos[0] = d->err_pos[1] = d->err_rot[0] = d->err_rot[1] = 0.0;
+  d->err_base = d->err_e = d->dist[0] = d->dist[1] = 0.0;
+  d->tau_norm = d->sigma_min = d->dls_active = d->dls_lambda = 0.0;
+  d->null_rate = d->task_residual = d->target_slip = 0.0;
+  d->t0_out = d->started_out = 0.0;
+}
+
+static int check_finite_param(fmu_instance *inst, const char *name, const double *v, int n) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (!isfinite(v[i])) {
+      if (n == 1)
+        fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "parameter %s is not finite", name);
+      else
+        fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "parameter %s[%d] is not finite", name,
+                i + 1);
+      return -1;
+    }
+  return 0;
+}
+
+fmi2Status ctl_exit_initialization(fmu_instance *inst) {
+  ctl_data *d = (ctl_data *)inst->data;
+  const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
+  const int rows = to ? 12 : 15;
+  char err[256];
+  int k, i;
+
+  if (d->model_urdf[0] != '\0') {
+    /* d->joined is free until phase II: load there, check, then adopt */
+    if (rbd_model_load_urdf(&d->joined, d->model_urdf, err, sizeof err) != 0) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "model.urdf: cannot load '%s': %s",
+              d->model_urdf, err);
+      return fmi2Error;
+    }
+    if (d->joined.ndof != d->n) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "model.urdf: '%s' has %d joints, but this FMU's variables (q, qd, tau) were built "
+              "from resources/robot.urdf with %d joints",
+              d->model_urdf, d->joined.ndof, d->n);
+      return fmi2Error;
+    }
+    for (i = 1; i < d->robot.nbodies; ++i)
+      if (strcmp(d->robot.bodies[i].joint_name, d->joined.bodies[i].joint_name) != 0) {
+        fmu_log(inst, fmi2Warning, FMU_LOG_STATUS_WARNING,
+                "model.urdf: joint %d is '%s' in '%s' but '%s' in resources/robot.urdf (the "
+                "joint order of q, qd, tau is taken as is)",
+                i, d->joined.bodies[i].joint_name, d->model_urdf, d->robot.bodies[i].joint_name);
+        break;
+      }
+    d->robot = d->joined;
+    fmu_log(inst, fmi2OK, FMU_LOG_EVENTS, "controller model read from %s (mass %g kg)",
+            d->model_urdf, rbd_model_total_mass(&d->robot));
+  }
+  for (k = 0; k < 2; ++k) {
+    d->hand_frame[k] = rbd_model_find_frame(&d->robot, d->hand_link[k]);
+    if (d->hand_frame[k] < 0) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "hand%d.link: the controller's robot model has no link named '%s'", k + 1,
+              d->hand_link[k]);
+      return fmi2Error;
+    }
+    d->hand_body[k] = d->robot.frames[d->hand_frame[k]].body;
+    if (d->hand_body[k] == 0) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "hand%d.link: '%s' is fixed to the base, not a hand", k + 1, d->hand_link[k]);
+      return fmi2Error;
+    }
+  }
+  if (d->n < rows || (!to && d->n != rows)) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: the law has %d task rows but the robot has %d joints (%s)",
+            inst->def->model_identifier, rows, d->n,
+            to ? "at least as many joints as task rows are needed"
+               : "eq. (25) needs a square J*: exactly 15 joints");
+    return fmi2Error;
+  }
+  if (to && d->phase != 1 && d->phase != 2) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "phase must be 1 or 2, got %d", d->phase);
+    return fmi2Error;
+  }
+  if (check_finite_param(inst, "kp", &d->kp, 1) || check_finite_param(inst, "kd", &d->kd, 1) ||
+      check_finite_param(inst, "duration", &d->duration, 1) ||
+      check_finite_param(inst, "goal1.r", d->goal[0], 3) ||
+      check_finite_param(inst, "goal2.r", d->goal[1], 3) ||
+      check_finite_param(inst, "dls.eps", &d->dls_eps, 1) ||
+      check_finite_param(inst, "dls.lambda_max", &d->dls_lambda_max, 1) ||
+      check_finite_param(inst, "nullspace_damping", &d->k_ns, 1) ||
+      check_finite_param(inst, "target.mass", &d->target_mass, 1) ||
+      check_finite_param(inst, "target.size", d->target_size, 3))
+    return fmi2Error;
+  if (d->kp < 0.0 || d->kd < 0.0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "kp (%g) and kd (%g) must be >= 0", d->kp,
+            d->kd);
+    return fmi2Error;
+  }
+  d->T = d->duration;
+  if (to && d->duration == 0.0) d->T = d->phase == 1 ? SCN_PHASE1_DURATION : SCN_PHASE2_DURATION;
+  if (!(d->T > 0.0)) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "duration must be > 0%s, got %g",
+            to ? " (or 0 for the phase's default)" : "", d->duration);
+    return fmi2Error;
+  }
+  if (d->dls_eps < 0.0 || (d->dls_eps > 0.0 && !(d->dls_lambda_max > 0.0)) ||
+      d->dls_lambda_max < 0.0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "dls.eps (%g) must be >= 0 and dls.lambda_max (%g) > 0 when dls.eps > 0", d->dls_eps,
+            d->dls_lambda_max);
+    return fmi2Error;
+  }
+  if (d->k_ns < 0.0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "nullspace_damping (%g) must be >= 0",
+            d->k_ns);
+    return fmi2Error;
+  }
+  if (to && d->phase == 2 &&
+      (!(d->target_mass > 0.0) || !(d->target_size[0] > 0.0) || !(d->target_size[1] > 0.0) ||
+       !(d->target_size[2] > 0.0))) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "target.mass (%g kg) and target.size (%g, %g, %g m) must be positive in phase 2",
+            d->target_mass, d->target_size[0], d->target_size[1], d->target_size[2]);
+    return fmi2Error;
+  }
+  d->started = 0;
+  d->use_joined = 0;
+  d->slip_warned = 0;
+  reset_outputs(d);
+  d->phase_out = (double)d->phase;
+  d->duration_out = d->T;
+  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
+          "initialised %s: law %s, %d joints, kp %g, kd %g, duration %g s; the start is latched "
+          "at the first fmi2DoStep",
+          inst->def->model_identifier,
+          to ? (d->phase == 1 ? "torque-optimal phase I (eqs. 26-31)"
+                              : "torque-optimal phase II (eq. 32)")
+             : "resolved acceleration (eq. 25)",
+          d->n, d->kp, d->kd, d->T);
+  return fmi2OK;
+}
+
+/* ---- the step -------------------------------------------------------------------------------- */
+
+static int check_input(fmu_instance *inst, double t, const char *name, const double *v, int n) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (!isfinite(v[i])) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "t=%g: input %s[%d] is not finite (%g)", t,
+              name, i + 1, v[i]);
+      return -1;
+    }
+  return 0;
+}
+
+static int check_inputs(fmu_instance *inst, double t) {
+  ctl_data *d = (ctl_data *)inst->data;
+  return check_input(inst, t, "base.r", d->base_r, 3) ||
+         check_input(inst, t, "base.quat", d->base_quat, 4) ||
+         check_input(inst, t, "base.v", d->base_v, 3) ||
+         check_input(inst, t, "base.w", d->base_w, 3) ||
+         check_input(inst, t, "q", d->q, d->n) || check_input(inst, t, "qd", d->qd, d->n) ||
+         check_input(inst, t, "target.r", d->target_r, 3) ||
+         check_input(inst, t, "target.quat", d->target_quat, 4) ||
+         check_input(inst, t, "grasp1.r", d->grasp_r[0], 3) ||
+         check_input(inst, t, "grasp2.r", d->grasp_r[1], 3);
+}
+
+/* Phase II, first step: the target's pose on hand 1's body (measured target pose, own FK), its
+ * inertia merged into that body, and arm 2's grasp point on it. Needs rbd_fk of d->robot. */
+static int latch_target(fmu_instance *inst, ctl_runtime *rt, double t) {
+  ctl_data *d = (ctl_data *)inst->data;
+  const int b = d->hand_body[0];
+  double tq[4], tR[9], dp[3];
+  rbd_inertia box, payload;
+  if (unit_quat(d->target_quat, tq) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "t=%g: input target.quat is not a usable quaternion (norm %g)", t,
+            sqrt(d->target_quat[0] * d->target_quat[0] + d->target_quat[1] * d->target_quat[1] +
+                 d->target_quat[2] * d->target_quat[2] + d->target_quat[3] * d->target_quat[3]));
+    return -1;
+  }
+  rbd_quat_to_R(tq, tR);
+  mtm3(rt->rd.R[b], tR, d->tgt_R_in_body);
+  dp[0] = d->target_r[0] - rt->rd.p[b][0];
+  dp[1] = d->target_r[1] - rt->rd.p[b][1];
+  dp[2] = d->target_r[2] - rt->rd.p[b][2];
+  mtv3(rt->rd.R[b], dp, d->tgt_p_in_body);
+  dp[0] = d->grasp_r[1][0] - rt->rd.p[b][0];
+  dp[1] = d->grasp_r[1][1] - rt->rd.p[b][1];
+  dp[2] = d->grasp_r[1][2] - rt->rd.p[b][2];
+  mtv3(rt->rd.R[b], dp, d->grasp2_in_body);
+  rbd_inertia_box(d->target_mass, d->target_size, &box);
+  rbd_inertia_transform(&box, d->tgt_R_in_body, d->tgt_p_in_body, &payload);
+  d->joined = d->robot;
+  rbd_model_add_payload(&d->joined, b, &payload);
+  d->use_joined = 1;
+  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
+          "t=%g: phase II: target (%g kg) at (%g, %g, %g) m on hand 1's body, hand 2's grasp "
+          "point at (%g, %g, %g) m in that body's frame",
+          t, d->target_mass, d->tgt_p_in_body[0], d->tgt_p_in_body[1], d->tgt_p_in_body[2],
+          d->grasp2_in_body[0], d->grasp2_in_body[1], d->grasp2_in_body[2]);
+  return 0;
+}
+
+/* Point Jacobian, its bias, J*, the dynamically consistent bias and J u of a point on a body. */
+static void point_task(const rbd_model *m, ctl_runtime *rt, int body, const double p[3], int k) {
+  const int nv = m->nv;
+  rbd_point_jacobian(m, &rt->rd, body, p, rt->J[k]);
+  rbd_point_bias_acc(m, &rt->rd, body, p, rt->Jdu[k]);
+  rbd_calc_gj(m, &rt->elim, rt->J[k], rt->Js[k]);
+  rbd_calc_gj_bias(m, &rt->elim, rt->J[k], rt->Jdu[k], rt->bs[k]);
+  matvec(rt->J[k], rt->u, 6, nv, rt->vel[k]);
+}
+
+static fmi2Status cl_fail(fmu_instance *inst, double t, const char *what, int rc) {
+  fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "t=%g: %s failed: %s", t, what,
+          cl_status_str(rc));
+  return fmi2Error;
+}
+
+fmi2Status ctl_prepare_step(fmu_instance *inst, double t) {
+  ctl_data *d = (ctl_data *)inst->data;
+  ctl_runtime *rt = (ctl_runtime *)inst->runtime;
+  const int n = d->n;
+  const int phase2 = d->law == CTL_LAW_TORQUE_OPTIMAL && d->phase == 2;
+  const rbd_model *m;
+  double bq[4], Rh[2][9], Rb[9], zero3[3] = {0.0, 0.0, 0.0};
+  double pt[3] = {0.0, 0.0, 0.0};
+  double tau_t;
+  int k, i, rc;
+
+  if (check_inputs(inst, t)) return fmi2Error;
+  if (unit_quat(d->base_quat, bq) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "t=%g: input base.quat is not a usable quaternion (all components near zero)", t);
+    return fmi2Error;
+  }
+  memcpy(rt->u, d->base_v, 3 * sizeof(double));
+  memcpy(rt->u + 3, d->base_w, 3 * sizeof(double));
+  memcpy(rt->u + 6, d->qd, (size_t)n * sizeof(double));
+
+  if (phase2 && !d->started) {
+    rbd_fk(&d->robot, &rt->rd, d->base_r, bq, d->q);
+    if (latch_target(inst, rt, t) != 0) return fmi2Error;
+  }
+  m = d->use_joined ? &d->joined : &d->robot;
+
+  /* robot quantities of the controller's model at the measured state */
+  rbd_fk(m, &rt->rd, d->base_r, bq, d->q);
+  rbd_fk_vel(m, &rt->rd, rt->u);
+  rbd_crba(m, &rt->rd, rt->M);
+  rbd_rnea(m, &rt->rd, rt->u, NULL, rt->c);
+  if (rbd_base_elim_compute(m, rt->M, rt->c, &rt->elim) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "t=%g: the base inertia of the controller's model is not positive definite", t);
+    return fmi2Error;
+  }
+  rbd_calc_gh(m, rt->M, rt->c, &rt->elim, rt->H, rt->C);
+  for (k = 0; k < 2; ++k) {
+    rbd_frame_pose(m, &rt->rd, d->hand_frame[k], Rh[k], d->hand_r[k]);
+    point_task(m, rt, d->hand_body[k], d->hand_r[k], k);
+  }
+  rbd_calc_jw(m, &rt->elim, rt->Jw, rt->bw);
+  memcpy(Rb, rt->rd.R[0], sizeof Rb);
+  if (phase2) {
+    const int b = d->hand_body[0];
+    mv3(rt->rd.R[b], d->grasp2_in_body, pt);
+    for (i = 0; i < 3; ++i) pt[i] += rt->rd.p[b][i];
+    point_task(m, rt, b, pt, 2);
+    /* is the target really held? (the model assumes it moves with hand 1's body) */
+    {
+      double tc[3];
+      mv3(rt->rd.R[b], d->tgt_p_in_body, tc);
+      for (i = 0; i < 3; ++i) tc[i] += rt->rd.p[b][i];
+      d->target_slip = dist3(tc, d->target_r);
+      if (d->target_slip > CTL_SLIP_WARN && !d->slip_warned) {
+        d->slip_warned = 1;
+        fmu_log(inst, fmi2Warning, FMU_LOG_STATUS_WARNING,
+                "t=%g: the target is %g m from where the phase-II model holds it on hand 1's "
+                "body: is it grasped (plant input grasp)? The model's torques are then wrong",
+                t, d->target_slip);
+      }
+    }
+  }
+
+  /* latch the start */
+  if (!d->started) {
+    d->t0 = t;
+    for (k = 0; k < 2; ++k) {
+      memcpy(d->x0[k], d->hand_r[k], sizeof d->x0[k]);
+      memcpy(d->R0_hand[k], Rh[k], sizeof d->R0_hand[k]);
+    }
+    memcpy(d->R0_base, Rb, sizeof d->R0_base);
+    if (phase2)
+      for (i = 0; i < 3; ++i) {
+        d->e0[i] = pt[i] - d->hand_r[1][i];
+        d->edot0[i] = rt->vel[2][i] - rt->vel[1][i];
+      }
+    d->started = 1;
+    d->started_out = 1.0;
+    d->t0_out = t;
+    fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
+            "t=%g: start latched: hand 1 at (%g, %g, %g) m, hand 2 at (%g, %g, %g) m", t,
+            d->x0[0][0], d->x0[0][1], d->x0[0][2], d->x0[1][0], d->x0[1][1], d->x0[1][2]);
+  }
+  tau_t = t - d->t0;
+
+  /* task blocks */
+  for (k = 0; k < 2; ++k) {
+    const ctl_block lin = k == 0 ? CTL_TB_H1_LIN : CTL_TB_H2_LIN;
+    const ctl_block ang = k == 0 ? CTL_TB_H1_ANG : CTL_TB_H2_ANG;
+    double xd[3], vd[3], ad[3], ex[3], eR[3];
+    const int is_task = d->law == CTL_LAW_RAC || (k == 0 && d->phase == 1);
+    rc = cl_line_path(d->x0[k], d->goal[k], tau_t, d->T, xd, vd, ad);
+    if (rc != CL_OK) return cl_fail(inst, t, "the hand path", rc);
+    for (i = 0; i < 3; ++i) ex[i] = xd[i] - d->hand_r[k][i];
+    pd_block(d, ad, vd, rt->vel[k], ex, rt->bs[k], rt->blkb[lin]);
+    copy_rows(rt->Js[k], 0, n, rt->blkJ[lin]);
+    if (is_task) {
+      memcpy(d->hand_r_d[k], xd, sizeof xd);
+      d->err_pos[k] = norm3(ex);
+    } else {
+      memcpy(d->hand_r_d[k], d->hand_r[k], sizeof xd);
+      d->err_pos[k] = 0.0;
+    }
+    rc = cl_orientation_error(d->R0_hand[k], Rh[k], eR);
+    if (rc != CL_OK) return cl_fail(inst, t, "the hand orientation error", rc);
+    pd_block(d, zero3, zero3, rt->vel[k] + 3, eR, rt->bs[k] + 3, rt->blkb[ang]);
+    copy_rows(rt->Js[k], 3, n, rt->blkJ[ang]);
+    d->err_rot[k] = norm3(eR);
+    d->dist[k] = dist3(d->grasp_r[k], d->hand_r[k]);
+  }
+  {
+    double eB[3];
+    rc = cl_orientation_error(d->R0_base, Rb, eB);
+    if (rc != CL_OK) return cl_fail(inst, t, "the base attitude error", rc);
+    pd_block(d, zero3, zero3, d->base_w, eB, rt->bw, rt->blkb[CTL_TB_BASE]);
+    memcpy(rt->blkJ[CTL_TB_BASE], rt->Jw, 3 * (size_t)n * sizeof(double));
+    d->err_base = norm3(eB);
+  }
+  if (phase2) {
+    double ed[3], edd[3], eddd[3], edot[3], ee[3], bias[3];
+    double *Je = rt->blkJ[CTL_TB_E];
+    for (i = 0; i < 3; ++i) {
+      d->e[i] = pt[i] - d->hand_r[1][i];
+      edot[i] = rt->vel[2][i] - rt->vel[1][i];
+      bias[i] = rt->bs[2][i] - rt->bs[1][i];
+    }
+    rc = cl_general_quintic(3, d->e0, d->edot0, NULL, tau_t, d->T, ed, edd, eddd);
+    if (rc != CL_OK) return cl_fail(inst, t, "the phase-II quintic", rc);
+    for (i = 0; i < 3; ++i) ee[i] = ed[i] - d->e[i];
+    pd_block(d, eddd, edd, edot, ee, bias, rt->blkb[CTL_TB_E]);
+    for (i = 0; i < 3 * n; ++i) Je[i] = rt->Js[2][i] - rt->Js[1][i];
+    memcpy(d->e_d, ed, sizeof ed);
+    d->err_e = norm3(ee);
+  } else {
+    for (i = 0; i < 3; ++i) d->e[i] = d->grasp_r[1][i] - d->hand_r[1][i];
+    memcpy(d->e_d, d->e, sizeof d->e);
+    d->err_e = 0.0;
+    memset(rt->blkJ[CTL_TB_E], 0, 3 * (size_t)n * sizeof(double));
+    memset(rt->blkb[CTL_TB_E], 0, sizeof rt->blkb[CTL_TB_E]);
+  }
+  return fmi2OK;
+}
+
+int ctl_stack(fmu_instance *inst, const ctl_block *blocks, int nblocks) {
+  ctl_data *d = (ctl_data *)inst->data;
+  ctl_runtime *rt = (ctl_runtime *)inst->runtime;
+  const int n = d->n;
+  int k;
+  if (3 * nblocks > CL_MAX_M) return -1;
+  for (k = 0; k < nblocks; ++k) {
+    memcpy(rt->Jstack + (size_t)(3 * k) * (size_t)n, rt->blkJ[blocks[k]],
+           3 * (size_t)n * sizeof(double));
+    memcpy(rt->bstack + 3 * k, rt->blkb[blocks[k]], 3 * sizeof(double));
+  }
+  return 3 * nblocks;
+}
+
+void ctl_finish_step(fmu_instance *inst, const double *tau, const cl_diag *diag) {
+  ctl_data *d = (ctl_data *)inst->data;
+  memcpy(d->tau, tau, (size_t)d->n * sizeof(double));
+  d->tau_norm = diag->tau_norm;
+  d->sigma_min = diag->sigma_min;
+  d->dls_active = diag->dls_active ? 1.0 : 0.0;
+  d->dls_lambda = sqrt(diag->lambda2 > 0.0 ? diag->lambda2 : 0.0);
+  d->null_rate = diag->ns_rate_norm > 0.0 ? diag->ns_rate_norm : 0.0;
+  d->task_residual = diag->task_residual;
+}

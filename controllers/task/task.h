@@ -1,0 +1,148 @@
+/*
+ * task.h -- what the controller FMUs share: the robot-side task quantities of Yoshida, Kurazume &
+ * Umetani (ICRA 1991), the FMI variables every controller has (inputs, common parameters,
+ * diagnostics), input validation, latching of the start at the first step, and the diagnostics.
+ *
+ * A controller FMU (controllers/rac, controllers/torque_optimal) is a config.h + model.c whose
+ * do_step is
+ *
+ *     ctl_prepare_step(inst, t)                     inputs -> FK, H*, C*, J*, biases, a_ref
+ *     ctl_stack(inst, blocks, nblocks, J, b)        the task rows of its law, b = a_ref - bias
+ *     cl_rac_square / cl_torque_optimal(...)        (controllers/common/control_law.h)
+ *     ctl_finish_step(inst, tau, &diag)             outputs
+ *
+ * so that the task computations, the feedback and the diagnostics are written once.
+ *
+ * Task blocks (3 rows each, inertial frame, SI units). For each: J* (3 x n) and the
+ * dynamically consistent bias (task acceleration = J* phiddot + bias, any momentum; rbd.h), and
+ * the PD reference a_ref = a_d + kd (v_d - v) + kp (x_d - x), v = J u the true task velocity from
+ * the measured full state u = (base.v, base.w, qd):
+ *   CTL_TB_H1_LIN   hand 1 position: straight line, quintic timing, from the latched start to
+ *                   goal1.r                                                  (eq. 22, J_T*^1)
+ *   CTL_TB_H1_ANG   hand 1 orientation: held at the latched start, rotation-vector error
+ *                                                                            (eq. 22, J_R*^1)
+ *   CTL_TB_H2_LIN   hand 2 position, to goal2.r                              (J_T*^2)
+ *   CTL_TB_H2_ANG   hand 2 orientation, held                                 (J_R*^2)
+ *   CTL_TB_BASE     base attitude, held; velocity task w0                    (eq. 19, J_omega)
+ *   CTL_TB_E        phase II: e = p_t - p_hand2 (p_t: arm 2's grasp point on the target held by
+ *                   hand 1), general quintic from the latched e, e_dot to 0  (eq. 32, J_T*^1' - J_T*^2)
+ */
+#ifndef CTL_TASK_H
+#define CTL_TASK_H
+
+#include "control_law.h"
+#include "fmu.h"
+#include "rbd.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CTL_MAX_DOF RBD_MAX_DOF
+#define CTL_MAX_NV RBD_MAX_NV
+
+typedef enum {
+  CTL_TB_H1_LIN = 0,
+  CTL_TB_H1_ANG,
+  CTL_TB_H2_LIN,
+  CTL_TB_H2_ANG,
+  CTL_TB_BASE,
+  CTL_TB_E,
+  CTL_TB_COUNT
+} ctl_block;
+
+typedef enum { CTL_LAW_RAC = 0, CTL_LAW_TORQUE_OPTIMAL = 1 } ctl_law;
+
+/* The plain data of a controller FMU (memcpy-able: FMU state get/set is a copy). */
+typedef struct {
+  /* ---- the controller's own robot model ---- */
+  rbd_model robot;   /* resources/robot.urdf, or the file named by model.urdf */
+  rbd_model joined;  /* phase II: robot with the target merged into hand 1's body (also scratch
+                        for loading model.urdf) */
+  int n;             /* joint DOF (fixed by resources/robot.urdf: the variable table) */
+  int law;           /* ctl_law, set by the FMU's build */
+  int use_joined;    /* 1 once the phase-II model is built */
+  int hand_frame[2], hand_body[2];
+  /* ---- parameters ---- */
+  int phase;         /* 0 for rac_controller; 1 or 2 for torque_optimal_controller */
+  double kp, kd, duration;
+  double goal[2][3];
+  char hand_link[2][FMU_STRING_LEN];
+  char model_urdf[FMU_STRING_LEN];
+  double target_mass, target_size[3];
+  double dls_eps, dls_lambda_max, k_ns;
+  /* ---- inputs (names and units of the plant's outputs) ---- */
+  double base_r[3], base_quat[4], base_v[3], base_w[3];
+  double q[CTL_MAX_DOF], qd[CTL_MAX_DOF];
+  double target_r[3], target_quat[4];
+  double grasp_r[2][3];
+  /* ---- latched at the first step ---- */
+  int started;
+  double t0, T;                     /* start time, duration in effect */
+  double x0[2][3];                  /* hand positions at the start */
+  double R0_hand[2][9], R0_base[9]; /* held orientations */
+  double tgt_R_in_body[9], tgt_p_in_body[3]; /* phase II: target pose on hand 1's body */
+  double grasp2_in_body[3];                  /* phase II: arm 2's grasp point on that body */
+  double e0[3], edot0[3];                    /* phase II: e and e_dot at the start */
+  int slip_warned;                           /* phase II: target-slip warning given */
+  /* ---- outputs ---- */
+  double tau[CTL_MAX_DOF];
+  double hand_r_d[2][3], hand_r[2][3];
+  double e_d[3], e[3];
+  double err_pos[2], err_rot[2], err_base, err_e;
+  double dist[2];
+  double tau_norm, sigma_min, dls_active, dls_lambda, null_rate, task_residual;
+  double target_slip;  /* phase II: |target.r - target centre predicted on hand 1's body| */
+  double phase_out, duration_out, t0_out, started_out;
+} ctl_data;
+
+/* Non-copyable scratch (no state between steps): created at instantiation. */
+typedef struct {
+  rbd_data rd;
+  rbd_base_elim elim;
+  double u[CTL_MAX_NV];
+  double M[CTL_MAX_NV * CTL_MAX_NV], c[CTL_MAX_NV];
+  double H[CTL_MAX_DOF * CTL_MAX_DOF], C[CTL_MAX_DOF];
+  double J[3][6 * CTL_MAX_NV];        /* point Jacobians: hand 1, hand 2, p_t (phase II) */
+  double Jdu[3][6];                   /* their biases Jdot u */
+  double Js[3][6 * CTL_MAX_DOF];      /* generalized Jacobians J* */
+  double bs[3][6];                    /* dynamically consistent biases */
+  double vel[3][6];                   /* true task velocities J u */
+  double Jw[3 * CTL_MAX_DOF], bw[3];
+  double blkJ[CTL_TB_COUNT][3 * CTL_MAX_DOF];
+  double blkb[CTL_TB_COUNT][3];       /* a_ref - bias */
+  double Jstack[CL_MAX_M * CL_MAX_N], bstack[CL_MAX_M];
+  double phidd[CTL_MAX_DOF], tau[CTL_MAX_DOF];
+  cl_workspace ws;
+} ctl_runtime;
+
+/* What distinguishes the two FMUs at build time. */
+typedef struct {
+  ctl_law law;
+  int has_phase;          /* Integer parameter `phase` (torque_optimal_controller) */
+  int default_phase;
+  double default_duration; /* 0: by phase (phase1_duration / phase2_duration) */
+} ctl_variant;
+
+/* ---- callbacks shared by the controller FMUs (fmu_model_def) ---- */
+int ctl_build(fmu_instance *inst, const char *resource_dir, const ctl_variant *variant);
+int ctl_runtime_create(fmu_instance *inst);
+void ctl_runtime_free(fmu_instance *inst);
+fmi2Status ctl_exit_initialization(fmu_instance *inst);
+
+/* ---- the step ---- */
+/* Validate the inputs (fmi2Error naming a non-finite variable), latch the start at the first
+ * step, compute the robot quantities with the controller's model and every task block the
+ * current law and phase need. */
+fmi2Status ctl_prepare_step(fmu_instance *inst, double t);
+/* Stack the given blocks (3 rows each) into rt->Jstack (3*nblocks x n) and rt->bstack. */
+int ctl_stack(fmu_instance *inst, const ctl_block *blocks, int nblocks);
+/* Copy tau and the solver's diagnostics to the outputs. */
+void ctl_finish_step(fmu_instance *inst, const double *tau, const cl_diag *diag);
+/* cl_params from the dls.* and nullspace_damping parameters. */
+cl_params ctl_params(const ctl_data *d);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* CTL_TASK_H */
