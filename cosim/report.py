@@ -83,7 +83,8 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
          f"{sym_err_end * 100:.1f} cm from the mirror image of hand 1",
          verdict(d2_end < d2_start, no="NOT reproduced: arm 2 does not approach the target")),
         ("Fig. 3(b): in phase II hand 2 reaches the target held by arm 1",
-         f"final hand 2 distance {s2['final_hand2_to_grasp2_m']:.2e} m",
+         f"final hand 2 distance {s2['final_hand2_to_grasp2_m']:.2e} m; max tracking error "
+         f"of e = p_t - p_hand2 {s2['max_e_err_m']:.2e} m",
          verdict(s2["final_hand2_to_grasp2_m"] < 1e-3)),
         ("Fig. 4: the torque norm of phase I is always smaller than the individual one",
          f"phase-I abs(tau) is below the individual one at {below * 100:.1f} % of the common "
@@ -121,7 +122,7 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
         "",
         to_markdown(summary, ["run", "phase", "t_end_s", "peak_tau_norm_Nm", "rms_tau_norm_Nm",
                               "E_abs_J", "work_J", "tau_sq_int_N2m2s", "max_hand1_pos_err_m",
-                              "max_hand2_pos_err_m", "max_base_att_err_deg",
+                              "max_hand2_pos_err_m", "max_e_err_m", "max_base_att_err_deg",
                               "base_displacement_m", "max_P_norm_kgm_s", "wall_time_s"]),
         "Figures: `fig2_individual.png`, `fig3a_phase1.png`, `fig3b_phase2.png`, "
         "`fig4_torque.png`, `energy.png`.",

@@ -65,6 +65,7 @@ def summarize(result: RunResult) -> pd.DataFrame:
             "tau_sq_int_N2m2s": float(np.diff(ends["tau_sq_int"].to_numpy())[0]),
             "max_hand1_pos_err_m": _max_diag(seg, "ctrl.err.hand1_pos"),
             "max_hand2_pos_err_m": _max_diag(seg, "ctrl.err.hand2_pos"),
+            "max_e_err_m": _max_diag(seg, "ctrl.err.e"),
             "max_base_att_err_deg": float(attitude_error_deg(df.iloc[a:b + 1], q0).max()),
             "base_displacement_m": float(np.linalg.norm(np.diff(vec(ends, "base.r"), axis=0))),
             "final_hand1_to_grasp1_m": float(np.linalg.norm(
