@@ -155,7 +155,7 @@ class FmuInstance:
 
     def step(self, h: float) -> None:
         status = self._do_step(self._component, self.time, h, 1)
-        if status != 0:
+        if status > 1:  # fmi2Warning is logged by the FMU and the step is valid
             raise FmuError(
                 f"{self.fmu.path.name}: fmi2DoStep at t={self.time:.6f} s returned status {status}"
             )

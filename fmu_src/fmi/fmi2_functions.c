@@ -393,7 +393,10 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   size_t i;
   ENTER(c, GET_STATES, "fmi2GetInteger");
   if (check_vrs(inst, vr, nvr, FMU_INTEGER, "fmi2GetInteger")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetInteger: value is NULL");
+    return fmi2Error;
+  }
   refresh_outputs(inst);
   for (i = 0; i < nvr; ++i) memcpy(&value[i], value_ptr(inst, vr[i]), sizeof(int));
   return fmi2OK;
@@ -404,7 +407,10 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
   size_t i;
   ENTER(c, GET_STATES, "fmi2GetBoolean");
   if (check_vrs(inst, vr, nvr, FMU_BOOLEAN, "fmi2GetBoolean")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetBoolean: value is NULL");
+    return fmi2Error;
+  }
   refresh_outputs(inst);
   for (i = 0; i < nvr; ++i) memcpy(&value[i], value_ptr(inst, vr[i]), sizeof(int));
   return fmi2OK;
@@ -415,7 +421,10 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
   size_t i;
   ENTER(c, GET_STATES, "fmi2GetString");
   if (check_vrs(inst, vr, nvr, FMU_STRING, "fmi2GetString")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetString: value is NULL");
+    return fmi2Error;
+  }
   refresh_outputs(inst);
   for (i = 0; i < nvr; ++i) value[i] = (const char *)value_ptr(inst, vr[i]);
   return fmi2OK;
@@ -450,7 +459,10 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   size_t i;
   ENTER(c, SET_STATES, "fmi2SetInteger");
   if (check_vrs(inst, vr, nvr, FMU_INTEGER, "fmi2SetInteger")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetInteger: value is NULL");
+    return fmi2Error;
+  }
   for (i = 0; i < nvr; ++i)
     if (check_settable(inst, &inst->vt.vars[vr[i]], vr[i], "fmi2SetInteger")) return fmi2Error;
   for (i = 0; i < nvr; ++i) memcpy(value_ptr(inst, vr[i]), &value[i], sizeof(int));
@@ -463,7 +475,10 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
   size_t i;
   ENTER(c, SET_STATES, "fmi2SetBoolean");
   if (check_vrs(inst, vr, nvr, FMU_BOOLEAN, "fmi2SetBoolean")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetBoolean: value is NULL");
+    return fmi2Error;
+  }
   for (i = 0; i < nvr; ++i)
     if (check_settable(inst, &inst->vt.vars[vr[i]], vr[i], "fmi2SetBoolean")) return fmi2Error;
   for (i = 0; i < nvr; ++i) {
@@ -479,7 +494,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
   size_t i;
   ENTER(c, SET_STATES, "fmi2SetString");
   if (check_vrs(inst, vr, nvr, FMU_STRING, "fmi2SetString")) return fmi2Error;
-  if (nvr > 0 && !value) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetString: value is NULL");
+    return fmi2Error;
+  }
   for (i = 0; i < nvr; ++i) {
     const fmu_var *v = &inst->vt.vars[vr[i]];
     if (check_settable(inst, v, vr[i], "fmi2SetString")) return fmi2Error;
