@@ -14,7 +14,7 @@ import pandas as pd
 from cosim import plots
 from cosim.master import RunError, RunResult, run
 from cosim.report import paper_report
-from cosim.results import write_csv_atomic
+from cosim.results import replace_atomic, write_csv_atomic
 from cosim.scenario import Scenario
 from cosim.summary import summarize, to_markdown
 
@@ -35,9 +35,13 @@ def decimate(result: RunResult, every: int) -> pd.DataFrame:
 def write_text_atomic(text: str, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        replace_atomic(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def write_run(result: RunResult, out_dir: Path, every: int, failed: bool = False) -> Path:

@@ -9,6 +9,18 @@ from pathlib import Path
 import pandas as pd
 
 
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def replace_atomic(tmp: str | Path, path: Path) -> None:
+    """Give a temporary file the usual permissions and move it into place."""
+    os.chmod(tmp, _umask_mode())
+    os.replace(tmp, path)
+
+
 def write_csv_atomic(df: pd.DataFrame, path: str | Path, *, float_format: str = "%.17g") -> None:
     """Write df to path so that readers never see a half-written file."""
     path = Path(path)
@@ -17,7 +29,7 @@ def write_csv_atomic(df: pd.DataFrame, path: str | Path, *, float_format: str = 
     try:
         with os.fdopen(fd, "w", newline="") as f:
             df.to_csv(f, index=False, float_format=float_format, na_rep="nan")
-        os.replace(tmp, path)
+        replace_atomic(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
