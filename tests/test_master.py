@@ -146,3 +146,19 @@ def test_unknown_run_and_help(capsys: pytest.CaptureFixture[str]) -> None:
         main(["--help"])
     assert e.value.code == 0
     assert "run" in capsys.readouterr().out
+
+
+def test_a_run_that_fails_midway_leaves_what_it_computed(
+        short_scenario: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A destabilising gain makes the plant reject the torques mid-run: the computed part is
+    written as short.failed.csv and no short.csv appears."""
+    rc = main(["run", "--scenario", str(short_scenario), "--run", "short", "--out",
+               str(tmp_path), "--no-progress", "--param", "1:kp=1e9", "--param", "1:kd=1e5",
+               "--output-interval", "0.001"])
+    assert rc == 1
+    assert "failed" in capsys.readouterr().err
+    assert not (tmp_path / "short.csv").exists()
+    df = pd.read_csv(tmp_path / "short.failed.csv")
+    assert 0 < len(df) < 400
+    phases = pd.read_csv(tmp_path / "short.failed.phases.csv")
+    assert phases["status"].iloc[0].startswith("failed")

@@ -199,6 +199,24 @@ int main(int argc, char **argv) {
   CHECK(fmi2DoStep(c, 1e-3, 1e-3, fmi2True) == fmi2Error);
   fmi2FreeInstance(c);
 
+  /* a stop time is enforced when defined; a CVODE failure ends the step with a message */
+  c = make("plant3");
+  CHECK(c != NULL);
+  if (c) {
+    fmu_instance *i3 = (fmu_instance *)c;
+    double max_step = 1e-12;
+    fmi2ValueReference vms = (fmi2ValueReference)vr_of(i3, "solver.maxStep");
+    CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 2e-3) == fmi2OK);
+    CHECK(fmi2SetReal(c, &vms, 1, &max_step) == fmi2OK);
+    CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+    CHECK(fmi2ExitInitializationMode(c) == fmi2OK);
+    CHECK(fmi2DoStep(c, 0.0, 3e-3, fmi2True) == fmi2Error);
+    CHECK(strstr(last_msg, "beyond the stop time") != NULL);
+    CHECK(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error);
+    CHECK(strstr(last_msg, "CVODE failed") != NULL);
+    fmi2FreeInstance(c);
+  }
+
   /* 1000 instantiate/free cycles (LeakSanitizer reports any leak at exit) */
   for (k = 0; k < 1000; ++k) {
     fmi2Component t = make("cycle");
