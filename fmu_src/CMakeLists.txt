@@ -32,7 +32,7 @@ file(MAKE_DIRECTORY ${PLANT_TEST_RESOURCES})
 configure_file(${DUALARM_ROBOT_URDF} ${PLANT_TEST_RESOURCES}/robot.urdf COPYONLY)
 add_executable(test_fmi_plant fmi/tests/test_fmi_plant.c $<TARGET_OBJECTS:plant_obj>
                $<TARGET_OBJECTS:fmi2_layer>)
-target_include_directories(test_fmi_plant PRIVATE fmi ${FMI_HEADERS_DIR})
+target_include_directories(test_fmi_plant PRIVATE fmi fmi/tests ${FMI_HEADERS_DIR})
 target_link_libraries(test_fmi_plant PRIVATE rbd_core SUNDIALS::cvode_static
   SUNDIALS::nvecserial_static SUNDIALS::sunnonlinsolfixedpoint_static SUNDIALS::generic_static m)
 add_test(NAME fmi_plant COMMAND test_fmi_plant ${PLANT_TEST_RESOURCES}/)

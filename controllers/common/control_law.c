@@ -223,6 +223,40 @@ static void nullspace_cols(int m, int n, cl_workspace *ws)
 
 /* ---- eq. (25) ----------------------------------------------------------------------------- */
 
+/* Common end of both solvers: tau = H phidd + C, the finiteness check, zeroed outputs on any
+ * error, and the diagnostics. scratch holds m values. */
+static int finish_solve(int rc, const double *J, const double *b, const double *H, const double *C,
+                        int m, int n, double sigma_min, int sweeps, double eps, double lambda2,
+                        double ns_rate, double *scratch, double *phidd, double *tau,
+                        cl_diag *diag)
+{
+  if (rc == CL_OK) {
+    torque(H, C, phidd, n, tau);
+    if (!cl_all_finite(phidd, n) || !cl_all_finite(tau, n)) {
+      rc = CL_ERR_NONFINITE;
+    }
+  }
+  if (rc != CL_OK) {
+    cl_zero(phidd, n);
+    cl_zero(tau, n);
+    if (diag != NULL) {
+      diag->sigma_min = sigma_min;
+      diag->svd_sweeps = sweeps;
+    }
+    return rc;
+  }
+  if (diag != NULL) {
+    diag->sigma_min = sigma_min;
+    diag->dls_active = sigma_min < eps;
+    diag->lambda2 = lambda2;
+    diag->ns_rate_norm = ns_rate;
+    diag->tau_norm = cl_norm(tau, n);
+    diag->task_residual = residual(J, phidd, b, m, n, scratch);
+    diag->svd_sweeps = sweeps;
+  }
+  return CL_OK;
+}
+
 int cl_rac_square(const double *J, const double *b, const double *H, const double *C, int n,
                   const cl_params *params, cl_workspace *ws, double *phidd, double *tau,
                   cl_diag *diag)
@@ -268,31 +302,8 @@ int cl_rac_square(const double *J, const double *b, const double *H, const doubl
       rc = dls_solve(J, b, n, n, lambda2, ws, phidd);
     }
   }
-  if (rc == CL_OK) {
-    torque(H, C, phidd, n, tau);
-    if (!cl_all_finite(phidd, n) || !cl_all_finite(tau, n)) {
-      rc = CL_ERR_NONFINITE;
-    }
-  }
-  if (rc != CL_OK) {
-    cl_zero(phidd, n);
-    cl_zero(tau, n);
-    if (diag != NULL) {
-      diag->sigma_min = sigma_min;
-      diag->svd_sweeps = sweeps;
-    }
-    return rc;
-  }
-  if (diag != NULL) {
-    diag->sigma_min = sigma_min;
-    diag->dls_active = sigma_min < p.eps;
-    diag->lambda2 = lambda2;
-    diag->ns_rate_norm = 0.0;
-    diag->tau_norm = cl_norm(tau, n);
-    diag->task_residual = residual(J, phidd, b, n, n, ws->t2);
-    diag->svd_sweeps = sweeps;
-  }
-  return CL_OK;
+  return finish_solve(rc, J, b, H, C, n, n, sigma_min, sweeps, p.eps, lambda2,
+                      0.0, ws->t2, phidd, tau, diag);
 }
 
 /* ---- eqs. (26)-(31) ----------------------------------------------------------------------- */
@@ -424,31 +435,8 @@ int cl_torque_optimal(const double *J, const double *b, const double *H, const d
   } else if (rc == CL_OK && phidot != NULL) {
     ns_rate = 0.0; /* m == n: no null space */
   }
-  if (rc == CL_OK) {
-    torque(H, C, phidd, n, tau);
-    if (!cl_all_finite(phidd, n) || !cl_all_finite(tau, n)) {
-      rc = CL_ERR_NONFINITE;
-    }
-  }
-  if (rc != CL_OK) {
-    cl_zero(phidd, n);
-    cl_zero(tau, n);
-    if (diag != NULL) {
-      diag->sigma_min = sigma_min;
-      diag->svd_sweeps = sweeps;
-    }
-    return rc;
-  }
-  if (diag != NULL) {
-    diag->sigma_min = sigma_min;
-    diag->dls_active = sigma_min < p.eps;
-    diag->lambda2 = lambda2;
-    diag->ns_rate_norm = ns_rate;
-    diag->tau_norm = cl_norm(tau, n);
-    diag->task_residual = residual(J, phidd, b, m, n, ws->t1);
-    diag->svd_sweeps = sweeps;
-  }
-  return CL_OK;
+  return finish_solve(rc, J, b, H, C, m, n, sigma_min, sweeps, p.eps, lambda2, ns_rate, ws->t1,
+                      phidd, tau, diag);
 }
 
 int cl_nullspace(const double *J, int m, int n, cl_workspace *ws, double *N)

@@ -8,7 +8,8 @@ foreach(ctl rac torque_optimal)
                  $<TARGET_OBJECTS:fmi2_layer>)
   target_link_libraries(test_fmi_${ctl} PRIVATE ctl_task control_law rbd_core
                         SUNDIALS::generic_static m)
-  target_include_directories(test_fmi_${ctl} PRIVATE ${SCENARIO_HEADER_DIR})
+  target_include_directories(test_fmi_${ctl} PRIVATE ${SCENARIO_HEADER_DIR}
+                             ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests)
   if(ctl STREQUAL "torque_optimal")
     target_compile_definitions(test_fmi_${ctl} PRIVATE CTL_TEST_TORQUE_OPTIMAL=1)
   endif()

@@ -6,52 +6,13 @@
  * state, FMU state get/set/serialise round trips, independent instances, the damped
  * least-squares switch, reset, terminate, 1000 instantiate/free cycles (LeakSanitizer). */
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
-#include "fmi2Functions.h"
-#include "fmu.h"
+#include "fmi_test_harness.h"
 #include "scenario_defaults.h"
 
-static int failures = 0;
-static char last_msg[2048];
-static int n_errors_logged = 0;
-
-#define CHECK(cond)                                                           \
-  do {                                                                        \
-    if (!(cond)) {                                                            \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      fprintf(stderr, "  last message: %s\n", last_msg);                      \
-      failures++;                                                             \
-    }                                                                         \
-  } while (0)
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-  va_list ap;
-  (void)env; (void)name; (void)category;
-  va_start(ap, message);
-  vsnprintf(last_msg, sizeof last_msg, message, ap);
-  va_end(ap);
-  if (status >= fmi2Error) n_errors_logged++;
-}
-
-static const fmi2CallbackFunctions CB = {logger, calloc, free, NULL, NULL};
 static char resource_uri[1200];
 static char resource_dir[1200];
 static char guid[64];
-
-static fmi2ValueReference vr_of(fmi2Component c, const char *name) {
-  const fmu_instance *inst = (const fmu_instance *)c;
-  int k;
-  for (k = 0; k < inst->vt.nvars; ++k)
-    if (strcmp(inst->vt.vars[k].name, name) == 0) return (fmi2ValueReference)k;
-  fprintf(stderr, "no variable %s\n", name);
-  failures++;
-  return 0;
-}
 
 static fmi2Component make(const char *name) {
   return fmi2Instantiate(name, fmi2CoSimulation, guid, resource_uri, &CB, fmi2False, fmi2False);

@@ -374,143 +374,116 @@ static void refresh_outputs(fmu_instance *inst) {
   if (inst->state & (FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE)) inst->outputs_dirty = 0;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) {
+/* Get: check state, references, types and the array, refresh outputs, copy elem-size values. */
+static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                             void *value, fmu_type type, size_t elem, const char *fname) {
   size_t i;
-  ENTER(c, GET_STATES, "fmi2GetReal");
-  if (check_vrs(inst, vr, nvr, FMU_REAL, "fmi2GetReal")) return fmi2Error;
+  ENTER(c, GET_STATES, fname);
+  if (check_vrs(inst, vr, nvr, type, fname)) return fmi2Error;
   if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetReal: value is NULL");
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: value is NULL", fname);
     return fmi2Error;
   }
   refresh_outputs(inst);
-  for (i = 0; i < nvr; ++i) memcpy(&value[i], value_ptr(inst, vr[i]), sizeof(double));
+  for (i = 0; i < nvr; ++i) {
+    if (type == FMU_STRING)
+      ((fmi2String *)value)[i] = (const char *)value_ptr(inst, vr[i]);
+    else
+      memcpy((char *)value + i * elem, value_ptr(inst, vr[i]), elem);
+  }
   return fmi2OK;
+}
+
+/* The value a set would store, or an error (logged) that rejects the whole call. */
+static int check_value(fmu_instance *inst, const fmu_var *v, fmu_type type, const void *value,
+                       size_t i, const char *fname) {
+  if (type == FMU_REAL && !isfinite(((const double *)value)[i])) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: non-finite value %g for '%s' rejected; nothing was set", fname,
+            ((const double *)value)[i], v->name);
+    return -1;
+  }
+  if (type == FMU_STRING) {
+    const char *str = ((const fmi2String *)value)[i];
+    if (!str || strlen(str) >= FMU_STRING_LEN) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "%s: value for '%s' is NULL or longer than %d characters; nothing was set", fname,
+              v->name, FMU_STRING_LEN - 1);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* Set, all or nothing: every reference, its settability and its value are checked first. */
+static fmi2Status set_values(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                             const void *value, fmu_type type, size_t elem, const char *fname) {
+  size_t i;
+  ENTER(c, SET_STATES, fname);
+  if (check_vrs(inst, vr, nvr, type, fname)) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: value is NULL", fname);
+    return fmi2Error;
+  }
+  for (i = 0; i < nvr; ++i) {
+    const fmu_var *v = &inst->vt.vars[vr[i]];
+    if (check_settable(inst, v, vr[i], fname) || check_value(inst, v, type, value, i, fname))
+      return fmi2Error;
+  }
+  for (i = 0; i < nvr; ++i) {
+    void *dst = value_ptr(inst, vr[i]);
+    if (type == FMU_STRING) {
+      strcpy((char *)dst, ((const fmi2String *)value)[i]);
+    } else if (type == FMU_BOOLEAN) {
+      int b = ((const fmi2Boolean *)value)[i] ? 1 : 0;
+      memcpy(dst, &b, sizeof b);
+    } else {
+      memcpy(dst, (const char *)value + i * elem, elem);
+    }
+  }
+  if (nvr) inst->outputs_dirty = 1;
+  return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[]) {
+  return get_values(c, vr, nvr, value, FMU_REAL, sizeof(fmi2Real), "fmi2GetReal");
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
-  size_t i;
-  ENTER(c, GET_STATES, "fmi2GetInteger");
-  if (check_vrs(inst, vr, nvr, FMU_INTEGER, "fmi2GetInteger")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetInteger: value is NULL");
-    return fmi2Error;
-  }
-  refresh_outputs(inst);
-  for (i = 0; i < nvr; ++i) memcpy(&value[i], value_ptr(inst, vr[i]), sizeof(int));
-  return fmi2OK;
+  return get_values(c, vr, nvr, value, FMU_INTEGER, sizeof(fmi2Integer), "fmi2GetInteger");
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[]) {
-  size_t i;
-  ENTER(c, GET_STATES, "fmi2GetBoolean");
-  if (check_vrs(inst, vr, nvr, FMU_BOOLEAN, "fmi2GetBoolean")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetBoolean: value is NULL");
-    return fmi2Error;
-  }
-  refresh_outputs(inst);
-  for (i = 0; i < nvr; ++i) memcpy(&value[i], value_ptr(inst, vr[i]), sizeof(int));
-  return fmi2OK;
+  return get_values(c, vr, nvr, value, FMU_BOOLEAN, sizeof(fmi2Boolean), "fmi2GetBoolean");
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[]) {
-  size_t i;
-  ENTER(c, GET_STATES, "fmi2GetString");
-  if (check_vrs(inst, vr, nvr, FMU_STRING, "fmi2GetString")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2GetString: value is NULL");
-    return fmi2Error;
-  }
-  refresh_outputs(inst);
-  for (i = 0; i < nvr; ++i) value[i] = (const char *)value_ptr(inst, vr[i]);
-  return fmi2OK;
+  return get_values(c, vr, nvr, (void *)value, FMU_STRING, sizeof(fmi2String), "fmi2GetString");
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
-  size_t i;
-  ENTER(c, SET_STATES, "fmi2SetReal");
-  if (check_vrs(inst, vr, nvr, FMU_REAL, "fmi2SetReal")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetReal: value is NULL");
-    return fmi2Error;
-  }
-  for (i = 0; i < nvr; ++i) {
-    const fmu_var *v = &inst->vt.vars[vr[i]];
-    if (check_settable(inst, v, vr[i], "fmi2SetReal")) return fmi2Error;
-    if (!isfinite(value[i])) {
-      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-              "fmi2SetReal: non-finite value %g for '%s' rejected; nothing was set", value[i],
-              v->name);
-      return fmi2Error;
-    }
-  }
-  for (i = 0; i < nvr; ++i) memcpy(value_ptr(inst, vr[i]), &value[i], sizeof(double));
-  if (nvr) inst->outputs_dirty = 1;
-  return fmi2OK;
+  return set_values(c, vr, nvr, value, FMU_REAL, sizeof(fmi2Real), "fmi2SetReal");
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
-  size_t i;
-  ENTER(c, SET_STATES, "fmi2SetInteger");
-  if (check_vrs(inst, vr, nvr, FMU_INTEGER, "fmi2SetInteger")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetInteger: value is NULL");
-    return fmi2Error;
-  }
-  for (i = 0; i < nvr; ++i)
-    if (check_settable(inst, &inst->vt.vars[vr[i]], vr[i], "fmi2SetInteger")) return fmi2Error;
-  for (i = 0; i < nvr; ++i) memcpy(value_ptr(inst, vr[i]), &value[i], sizeof(int));
-  if (nvr) inst->outputs_dirty = 1;
-  return fmi2OK;
+  return set_values(c, vr, nvr, value, FMU_INTEGER, sizeof(fmi2Integer), "fmi2SetInteger");
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[]) {
-  size_t i;
-  ENTER(c, SET_STATES, "fmi2SetBoolean");
-  if (check_vrs(inst, vr, nvr, FMU_BOOLEAN, "fmi2SetBoolean")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetBoolean: value is NULL");
-    return fmi2Error;
-  }
-  for (i = 0; i < nvr; ++i)
-    if (check_settable(inst, &inst->vt.vars[vr[i]], vr[i], "fmi2SetBoolean")) return fmi2Error;
-  for (i = 0; i < nvr; ++i) {
-    int b = value[i] ? 1 : 0;
-    memcpy(value_ptr(inst, vr[i]), &b, sizeof(int));
-  }
-  if (nvr) inst->outputs_dirty = 1;
-  return fmi2OK;
+  return set_values(c, vr, nvr, value, FMU_BOOLEAN, sizeof(fmi2Boolean), "fmi2SetBoolean");
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[]) {
-  size_t i;
-  ENTER(c, SET_STATES, "fmi2SetString");
-  if (check_vrs(inst, vr, nvr, FMU_STRING, "fmi2SetString")) return fmi2Error;
-  if (nvr > 0 && !value) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "fmi2SetString: value is NULL");
-    return fmi2Error;
-  }
-  for (i = 0; i < nvr; ++i) {
-    const fmu_var *v = &inst->vt.vars[vr[i]];
-    if (check_settable(inst, v, vr[i], "fmi2SetString")) return fmi2Error;
-    if (!value[i] || strlen(value[i]) >= FMU_STRING_LEN) {
-      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-              "fmi2SetString: value for '%s' is NULL or longer than %d characters", v->name,
-              FMU_STRING_LEN - 1);
-      return fmi2Error;
-    }
-  }
-  for (i = 0; i < nvr; ++i) strcpy((char *)value_ptr(inst, vr[i]), value[i]);
-  if (nvr) inst->outputs_dirty = 1;
-  return fmi2OK;
+  return set_values(c, vr, nvr, (const void *)value, FMU_STRING, sizeof(fmi2String),
+                    "fmi2SetString");
 }
 
 /* ---- FMU state ----------------------------------------------------------------------------- */

@@ -2,46 +2,11 @@
  * ASan/UBSan in CI): call-sequence errors, argument checks, NaN inputs, GUID check, '%' in log
  * text, reset, FMU state round trip, independent instances, 1000 instantiate/free cycles. */
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
-#include "fmi2Functions.h"
-#include "fmu.h"
+#include "fmi_test_harness.h"
 
-static int failures = 0;
-static char last_msg[2048];
-static int n_errors_logged = 0;
-
-#define CHECK(cond)                                                           \
-  do {                                                                        \
-    if (!(cond)) {                                                            \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      failures++;                                                             \
-    }                                                                         \
-  } while (0)
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-  va_list ap;
-  (void)env; (void)name; (void)category;
-  va_start(ap, message);
-  vsnprintf(last_msg, sizeof last_msg, message, ap);
-  va_end(ap);
-  if (status >= fmi2Error) n_errors_logged++;
-}
-
-static const fmi2CallbackFunctions CB = {logger, calloc, free, NULL, NULL};
 static char resource_uri[1200];
 static char guid[64];
-
-static int vr_of(const fmu_instance *inst, const char *name) {
-  int k;
-  for (k = 0; k < inst->vt.nvars; ++k)
-    if (strcmp(inst->vt.vars[k].name, name) == 0) return k;
-  return -1;
-}
 
 static fmi2Component make(const char *name) {
   return fmi2Instantiate(name, fmi2CoSimulation, guid, resource_uri, &CB, fmi2False, fmi2False);
@@ -76,7 +41,6 @@ int main(int argc, char **argv) {
   /* GUID and argument checks at instantiation */
   CHECK(fmi2Instantiate("p", fmi2CoSimulation, "{wrong}", resource_uri, &CB, 0, 0) == NULL);
   CHECK(strstr(last_msg, "GUID mismatch") != NULL);
-  if (!strstr(last_msg, "GUID mismatch")) fprintf(stderr, "last message: %s\n", last_msg);
   CHECK(fmi2Instantiate("p", fmi2ModelExchange, guid, resource_uri, &CB, 0, 0) == NULL);
   CHECK(fmi2Instantiate("", fmi2CoSimulation, guid, resource_uri, &CB, 0, 0) == NULL);
   CHECK(fmi2Instantiate("p", fmi2CoSimulation, guid, "http://x/", &CB, 0, 0) == NULL);
@@ -86,11 +50,11 @@ int main(int argc, char **argv) {
   CHECK(c != NULL);
   if (!c) return 1;
   inst = (fmu_instance *)c;
-  vr_tau1 = vr_of(inst, "tau[1]");
-  vr_q1 = vr_of(inst, "q[1]");
-  vr_link = vr_of(inst, "hand1.link");
-  vr_grasp = vr_of(inst, "grasp");
-  vr_rtol = vr_of(inst, "solver.rtol");
+  vr_tau1 = (int)vr_of(c, "tau[1]");
+  vr_q1 = (int)vr_of(c, "q[1]");
+  vr_link = (int)vr_of(c, "hand1.link");
+  vr_grasp = (int)vr_of(c, "grasp");
+  vr_rtol = (int)vr_of(c, "solver.rtol");
   CHECK(vr_tau1 >= 0 && vr_q1 >= 0 && vr_link >= 0 && vr_grasp >= 0 && vr_rtol >= 0);
 
   /* call sequence */
@@ -203,9 +167,8 @@ int main(int argc, char **argv) {
   c = make("plant3");
   CHECK(c != NULL);
   if (c) {
-    fmu_instance *i3 = (fmu_instance *)c;
     double max_step = 1e-12;
-    fmi2ValueReference vms = (fmi2ValueReference)vr_of(i3, "solver.maxStep");
+    fmi2ValueReference vms = vr_of(c, "solver.maxStep");
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 2e-3) == fmi2OK);
     CHECK(fmi2SetReal(c, &vms, 1, &max_step) == fmi2OK);
     CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
