@@ -24,6 +24,7 @@
 #include "config.h"
 #include "fmu.h"
 #include "rbd.h"
+#include "rbd_math.h"
 #include "scenario_defaults.h"
 
 #define NX_MAX (29 + 2 * RBD_MAX_DOF)
@@ -91,44 +92,13 @@ typedef struct {
 #define IX_T(n) (13 + 2 * (n))
 #define IX_E(n) (26 + 2 * (n))
 
-/* ---- small 3-D helpers ------------------------------------------------------------------ */
+/* ---- small 3-D helpers (the others come from the core's rbd_math.h) ------------------- */
 
-static void cross3(const double a[3], const double b[3], double c[3]) {
-  double t0 = a[1] * b[2] - a[2] * b[1], t1 = a[2] * b[0] - a[0] * b[2],
-         t2 = a[0] * b[1] - a[1] * b[0];
-  c[0] = t0; c[1] = t1; c[2] = t2;
-}
-static void matvec3(const double R[9], const double v[3], double o[3]) {
-  double t0 = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
-  double t1 = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
-  double t2 = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
-  o[0] = t0; o[1] = t1; o[2] = t2;
-}
-static void mattvec3(const double R[9], const double v[3], double o[3]) {
-  double t0 = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
-  double t1 = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
-  double t2 = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
-  o[0] = t0; o[1] = t1; o[2] = t2;
-}
-static void matmul3(const double A[9], const double B[9], double C[9]) {
-  int i, j;
-  for (i = 0; i < 3; ++i)
-    for (j = 0; j < 3; ++j)
-      C[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-}
-static void mattmul3(const double A[9], const double B[9], double C[9]) { /* A^T B */
+/* C = A^T B */
+static void mattmul3(const double A[9], const double B[9], double C[9]) {
   int i, j;
   for (i = 0; i < 3; ++i)
     for (j = 0; j < 3; ++j) C[3 * i + j] = A[i] * B[j] + A[3 + i] * B[3 + j] + A[6 + i] * B[6 + j];
-}
-/* world inertia R I R^T */
-static void rotate_inertia(const double R[9], const double I[9], double Iw[9]) {
-  double T[9];
-  int i, j;
-  matmul3(R, I, T);
-  for (i = 0; i < 3; ++i)
-    for (j = 0; j < 3; ++j)
-      Iw[3 * i + j] = T[3 * i] * R[3 * j] + T[3 * i + 1] * R[3 * j + 1] + T[3 * i + 2] * R[3 * j + 2];
 }
 static void quat_normalize(double q[4]) {
   double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -164,14 +134,14 @@ static void target_motion(const plant_data *d, plant_runtime *rt, const double *
   } else {
     const int b = d->hand_body[0];
     double rp[3];
-    matmul3(rt->rd.R[b], d->tgt_R_in_body, R);
-    matvec3(rt->rd.R[b], d->tgt_p_in_body, rp);
+    m3_mul(rt->rd.R[b], d->tgt_R_in_body, R);
+    m3_vec(rt->rd.R[b], d->tgt_p_in_body, rp);
     p[0] = rt->rd.p[b][0] + rp[0];
     p[1] = rt->rd.p[b][1] + rp[1];
     p[2] = rt->rd.p[b][2] + rp[2];
     /* needs rbd_fk_vel: v = v_org + w x (p - p_org) */
     memcpy(w, rt->rd.w[b], 3 * sizeof(double));
-    cross3(w, rp, v);
+    v3_cross(w, rp, v);
     v[0] += rt->rd.v_org[b][0];
     v[1] += rt->rd.v_org[b][1];
     v[2] += rt->rd.v_org[b][2];
@@ -215,9 +185,9 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
       txd[7] = txd[8] = txd[9] = 0.0;
       quat_normalize(q);
       rbd_quat_to_R(q, R);
-      rotate_inertia(R, d->target_inertia.I, Iw);
-      matvec3(Iw, w, Lw);
-      cross3(w, Lw, wxL);
+      m3_congruence_sym(R, d->target_inertia.I, Iw);
+      m3_vec(Iw, w, Lw);
+      v3_cross(w, Lw, wxL);
       /* Iw wdot = -w x (Iw w): solve the 3x3 SPD system by Cholesky (SUNDIALS) */
       {
         double a[9], b[3] = {-wxL[0], -wxL[1], -wxL[2]};
@@ -270,7 +240,7 @@ static void compute_outputs(fmu_instance *inst) {
     rbd_R_to_quat(R, d->hand_quat[k]);
     for (i = 0; i < 3; ++i) rp[i] = d->hand_r[k][i] - rt->rd.p[b][i];
     memcpy(d->hand_w[k], rt->rd.w[b], 3 * sizeof(double));
-    cross3(rt->rd.w[b], rp, d->hand_v[k]);
+    v3_cross(rt->rd.w[b], rp, d->hand_v[k]);
     for (i = 0; i < 3; ++i) d->hand_v[k][i] += rt->rd.v_org[b][i];
   }
   target_motion(d, rt, x, tR, tp, tv, tw);
@@ -280,8 +250,8 @@ static void compute_outputs(fmu_instance *inst) {
   memcpy(d->target_w, tw, sizeof tw);
   for (k = 0; k < 2; ++k) {
     double gp[3], wxg[3];
-    matvec3(tR, d->grasp_local[k], gp);
-    cross3(tw, gp, wxg);
+    m3_vec(tR, d->grasp_local[k], gp);
+    v3_cross(tw, gp, wxg);
     for (i = 0; i < 3; ++i) {
       d->grasp_r[k][i] = tp[i] + gp[i];
       d->grasp_v[k][i] = tv[i] + wxg[i];
@@ -295,10 +265,10 @@ static void compute_outputs(fmu_instance *inst) {
   d->ke = rbd_kinetic_energy(m, &rt->rd);
   if (!d->captured) {
     double Iw[9], Lt[3], rxp[3], pt[3];
-    rotate_inertia(tR, d->target_inertia.I, Iw);
-    matvec3(Iw, tw, Lt);
+    m3_congruence_sym(tR, d->target_inertia.I, Iw);
+    m3_vec(Iw, tw, Lt);
     for (i = 0; i < 3; ++i) pt[i] = mt * tv[i];
-    cross3(tp, pt, rxp);
+    v3_cross(tp, pt, rxp);
     for (i = 0; i < 3; ++i) {
       d->P[i] += pt[i];
       d->L[i] += Lt[i] + rxp[i];
@@ -341,7 +311,7 @@ static int capture(fmu_instance *inst, double t) {
   {
     double dp[3] = {tp[0] - rt->rd.p[b][0], tp[1] - rt->rd.p[b][1], tp[2] - rt->rd.p[b][2]};
     mattmul3(rt->rd.R[b], tR, d->tgt_R_in_body);
-    mattvec3(rt->rd.R[b], dp, d->tgt_p_in_body);
+    m3_tvec(rt->rd.R[b], dp, d->tgt_p_in_body);
   }
   rbd_inertia_transform(&d->target_inertia, d->tgt_R_in_body, d->tgt_p_in_body, &payload);
   d->joined = d->robot;
@@ -353,9 +323,9 @@ static int capture(fmu_instance *inst, double t) {
     for (j = 0; j < nv; ++j) s += rt->M[i * nv + j] * u[j];
     rt->rhs[i] = s;
   }
-  rotate_inertia(tR, d->target_inertia.I, Iw);
+  m3_congruence_sym(tR, d->target_inertia.I, Iw);
   for (i = 0; i < 3; ++i) ht[i] = d->target_mass * tv[i];
-  matvec3(Iw, tw, ht + 3);
+  m3_vec(Iw, tw, ht + 3);
   rbd_point_jacobian(&d->robot, &rt->rd, b, tp, rt->J);
   for (j = 0; j < nv; ++j) {
     double s = 0.0;
@@ -426,8 +396,8 @@ static void robot_momentum_ref(fmu_instance *inst) {
     double q[4], R[9], Iw[9];
     memcpy(q, d->x + IX_T(n) + 3, sizeof q);
     rbd_quat_to_R(q, R);
-    rotate_inertia(R, d->target_inertia.I, Iw);
-    matvec3(Iw, d->x + IX_T(n) + 10, d->Lt_ref);
+    m3_congruence_sym(R, d->target_inertia.I, Iw);
+    m3_vec(Iw, d->x + IX_T(n) + 10, d->Lt_ref);
   }
 }
 
@@ -443,7 +413,7 @@ static int project_invariants(fmu_instance *inst) {
   rbd_fk(m, &rt->rd, x + IX_R0, x + IX_Q0, x + IX_PHI);
   rbd_crba(m, &rt->rd, rt->M);
   /* reference (P, L about the base origin) = (P_ref, L_ref - r0 x P_ref) */
-  cross3(x + IX_R0, d->P_ref, delta + 3);
+  v3_cross(x + IX_R0, d->P_ref, delta + 3);
   for (i = 0; i < 3; ++i) {
     delta[i] = d->P_ref[i];
     delta[3 + i] = d->L_ref[i] - delta[3 + i];
@@ -465,7 +435,7 @@ static int project_invariants(fmu_instance *inst) {
     double *tx = x + IX_T(n), R[9], Iw[9], b[3], *c3[3];
     quat_normalize(tx + 3);
     rbd_quat_to_R(tx + 3, R);
-    rotate_inertia(R, d->target_inertia.I, Iw);
+    m3_congruence_sym(R, d->target_inertia.I, Iw);
     memcpy(b, d->Lt_ref, sizeof b);
     c3[0] = Iw; c3[1] = Iw + 3; c3[2] = Iw + 6;
     if (SUNDlsMat_densePOTRF(c3, 3) != 0) return -1;
@@ -784,7 +754,7 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
     double dp[3] = {d->grasp_start[k][0] - d->target_r_start[0],
                     d->grasp_start[k][1] - d->target_r_start[1],
                     d->grasp_start[k][2] - d->target_r_start[2]};
-    mattvec3(R, dp, d->grasp_local[k]);
+    m3_tvec(R, dp, d->grasp_local[k]);
   }
   d->captured = 0;
   d->joined = d->robot;
