@@ -14,6 +14,7 @@
  * state continues bit for bit. */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <cvode/cvode.h>
@@ -797,10 +798,12 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
   CVodeGetNumSteps(rt->cvode, &nsteps);
   CVodeGetNumRhsEvals(rt->cvode, &nrhs);
   if (flag < 0) {
+    char *flag_name = CVodeGetReturnFlagName(flag); /* SUNDIALS allocates it; freed here */
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
             "t=%g: CVODE failed over [%g, %g] at t=%g: %s (flag %d); the state is left at the "
             "start of the step",
-            t, t, t + h, (double)tret, CVodeGetReturnFlagName(flag), flag);
+            t, t, t + h, (double)tret, flag_name ? flag_name : "?", flag);
+    free(flag_name);
     return fmi2Error;
   }
   memcpy(d->x, N_VGetArrayPointer(rt->y), (size_t)d->nx * sizeof(double));
