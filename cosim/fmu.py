@@ -35,6 +35,16 @@ class RealVector:
 
 
 @dataclass
+class BoolVector:
+    """A fixed list of Boolean variables read in one call (values as 0/1)."""
+
+    names: tuple[str, ...]
+    vrs: ctypes.Array
+    buf: ctypes.Array
+    array: np.ndarray = field(repr=False)
+
+
+@dataclass
 class LoadedFmu:
     path: Path
     model_description: ModelDescription
@@ -95,6 +105,22 @@ class FmuInstance:
         buf = (fmi2Real * len(names))()
         arr = np.ctypeslib.as_array(buf)
         return RealVector(tuple(names), vrs, buf, arr)
+
+    def bool_vector(self, names: Sequence[str]) -> BoolVector:
+        vrs = (fmi2ValueReference * len(names))()
+        for i, n in enumerate(names):
+            v = self.var(n)
+            if v.type != "Boolean":
+                raise FmuError(f"{self.fmu.path.name}: '{n}' is {v.type}, not Boolean")
+            vrs[i] = v.valueReference
+        buf = (fmi2Boolean * len(names))()
+        return BoolVector(tuple(names), vrs, buf, np.ctypeslib.as_array(buf))
+
+    def get_bool(self, vec: BoolVector) -> np.ndarray:
+        status = self.slave.dll.fmi2GetBoolean(self._component, vec.vrs, len(vec.names), vec.buf)
+        if status > 1:
+            raise FmuError(f"{self.fmu.path.name}: fmi2GetBoolean failed (status {status})")
+        return vec.array
 
     # ---- values -------------------------------------------------------------------------------
     def get(self, vec: RealVector) -> np.ndarray:

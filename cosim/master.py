@@ -106,6 +106,9 @@ def check_connection(plant: LoadedFmu, ctrl: LoadedFmu) -> tuple[list[str], list
         if c.type != p.type:
             raise ConnectionMismatchError(
                 f"{name}: input '{n}' is {c.type}, the plant output {p.type}")
+        if c.type != "Real":
+            raise ConnectionMismatchError(
+                f"{name}: input '{n}' is {c.type}; controller inputs must be Real")
         if _unit(c) != _unit(p):
             raise ConnectionMismatchError(
                 f"{name}: input '{n}' is in '{_unit(c)}', the plant output in '{_unit(p)}'")
@@ -221,6 +224,14 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
     plant_outs = [v.name for v in plant_f.model_description.modelVariables
                   if v.causality == "output" and v.type == "Real"]
     index = {n: i for i, n in enumerate(plant_outs)}
+    # outputs that depend directly on the torques (power): read again after tau is set, so that a
+    # row holds the plant outputs that go with its own torque
+    torque_set = set(connections[0][1])
+    feedthrough = [u.variable.name for u in plant_f.model_description.outputs
+                   if u.variable.type == "Real" and u.dependencies is not None
+                   and any(d.name in torque_set for d in u.dependencies)]
+    plant_bools = [v.name for v in plant_f.model_description.modelVariables
+                   if v.causality == "output" and v.type == "Boolean"]
     # columns: time, phase, grasp command, plant outputs, torques, controller diagnostics
     torque_names = connections[0][1]
     diag_cols: list[str] = []
@@ -235,9 +246,11 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
             if col not in diag_cols:
                 diag_cols.append(col)
     n_fixed = 3 + len(plant_outs)
-    tau0 = n_fixed
+    bool0 = n_fixed
+    tau0 = bool0 + len(plant_bools)
     diag0 = tau0 + len(torque_names)
-    columns = ["time", "phase", "grasp", *plant_outs, *torque_names, *diag_cols]
+    columns = ["time", "phase", "grasp", *plant_outs, *plant_bools, *torque_names, *diag_cols]
+    ft_cols = np.array([3 + index[n] for n in feedthrough], dtype=np.intp)
     data = np.full((n_rows, len(columns)), np.nan)
     records: list[PhaseRecord] = []
     result = RunResult(run_name, pd.DataFrame(), records)
@@ -252,6 +265,8 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
         plant.initialize(parameters=scenario.plant_parameters())
         pout = plant.real_vector(plant_outs)
         ptau = plant.real_vector(torque_names)
+        pft = plant.real_vector(feedthrough)
+        pbool = plant.bool_vector(plant_bools)
         t = 0.0
         for i, (ph, path) in enumerate(zip(phases, ctrl_files, strict=True), start=1):
             rec = PhaseRecord(i, ph.name, str(path), t_start=t, row_start=row)
@@ -282,13 +297,16 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
                 ctrl.step(h)
                 u = ctrl.get(cout)
                 plant.set(ptau, u[:ntau])
+                r = data[row]
+                r[3:n_fixed] = y
+                if len(ft_cols):
+                    r[ft_cols] = plant.get(pft)
+                r[bool0:tau0] = plant.get_bool(pbool)
                 plant.step(h)
                 fmu_phase += time.perf_counter() - t0
-                r = data[row]
                 r[0] = t
                 r[1] = i
                 r[2] = grasp
-                r[3:n_fixed] = y
                 r[tau0:diag0] = u[:ntau]
                 r[dcols] = u[ntau:]
                 row += 1
@@ -310,6 +328,7 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
         r = data[row]
         r[0], r[1], r[2] = t, len(phases), grasp
         r[3:n_fixed] = plant.get(pout)
+        r[bool0:tau0] = plant.get_bool(pbool)
         row += 1
     except Exception as e:
         result.status = f"failed: {e}"

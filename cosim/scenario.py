@@ -172,12 +172,17 @@ def _parse_phase(run: str, k: int, raw: Any) -> Phase:
     if bad:
         raise ScenarioError(f"{where}.events_at_end: unknown event(s) {bad}; known: "
                             f"{sorted(EVENTS)}")
+    if len(set(events)) != len(events) or {"grasp", "release"} <= set(events):
+        raise ScenarioError(f"{where}.events_at_end: at most one of grasp and release")
+    tol = raw.get("tolerance", 1e-4)
+    if isinstance(tol, bool) or not isinstance(tol, int | float) or not tol > 0:
+        raise ScenarioError(f"{where}.tolerance must be a positive number, got {tol!r}")
     params = raw.get("parameters", {})
     if not isinstance(params, dict):
         raise ScenarioError(f"{where}.parameters must be a table")
     return Phase(name=str(raw.get("name", f"phase{k + 1}")), controller=str(raw["controller"]),
                  duration=float(duration), until=until,
-                 tolerance=float(raw.get("tolerance", 1e-4)), parameters=dict(params),
+                 tolerance=float(tol), parameters=dict(params),
                  events_at_end=events)
 
 
@@ -205,6 +210,8 @@ def validate(data: dict[str, Any], path: Path | None = None) -> Scenario:
                 raise ScenarioError(f"missing key {section}.{key}")
             sec[key] = _check_value(f"{section}.{key}", sec[key], kind, length)
     runs = reference_runs(data)
+    if not isinstance(data.get("runs", {}), dict):
+        raise ScenarioError("runs must be a table of [runs.NAME] tables")
     for name, raw in data.get("runs", {}).items():
         if not isinstance(raw, dict) or set(raw) - {"phases", "description"}:
             raise ScenarioError(f"runs.{name} must be a table with 'phases' (and 'description')")
@@ -212,6 +219,8 @@ def validate(data: dict[str, Any], path: Path | None = None) -> Scenario:
         if not isinstance(phases, list) or not phases:
             raise ScenarioError(f"runs.{name}.phases must be a non-empty array of tables")
         runs[name] = [_parse_phase(name, k, p) for k, p in enumerate(phases)]
+        if runs[name][-1].events_at_end:
+            raise ScenarioError(f"runs.{name}: events_at_end of the last phase would never act")
     scn = Scenario(path=path, data=data, runs=runs)
     if not scn.robot.exists():
         raise ScenarioError(f"robot file {scn.robot} does not exist")

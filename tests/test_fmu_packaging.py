@@ -54,8 +54,17 @@ def test_only_fmi_functions_are_exported(fmu: Path, tmp_path: Path) -> None:
     assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate"} <= syms
 
 
-@pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
-def test_guid_is_derived_not_typed(fmu: Path) -> None:
-    md = read_model_description(str(fmu))
+def test_guids_are_derived_not_typed() -> None:
+    """Each GUID is a hash of its description: well formed, different per FMU, and written in
+    no source file."""
     uuid = r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}"
-    assert re.fullmatch(uuid, md.guid)
+    guids = {read_model_description(str(f)).guid for f in FMUS}
+    assert len(guids) == len(FMUS)
+    assert all(re.fullmatch(uuid, g) for g in guids)
+    root = Path(__file__).resolve().parent.parent
+    sources = [p for d in ("fmu_src", "controllers", "cosim") for p in (root / d).rglob("*")
+               if p.is_file() and p.suffix in {".c", ".h", ".py", ".txt", ".cmake", ".xml"}]
+    assert sources
+    for p in sources:
+        text = p.read_text(errors="ignore")
+        assert not any(g in text or g.strip("{}") in text for g in guids), p

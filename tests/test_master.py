@@ -83,6 +83,13 @@ def test_csv_columns_phases_grasp_and_swap(short_run: Path) -> None:
     phases = pd.read_csv(short_run / "short.phases.csv")
     assert phases.loc[1, "controller"].endswith("my_controller.fmu")
     assert phases.loc[0, "controller"].endswith("rac_controller.fmu")
+    # the plant captured the target at the boundary, and each row's power goes with its tau
+    assert (df.loc[df["time"] < t_switch - 1e-9, "captured"] == 0).all()
+    assert (df.loc[df["time"] >= t_switch - 1e-9, "captured"] == 1).all()
+    rows = df.iloc[:-1]
+    tau = rows[[f"tau[{i}]" for i in range(1, 16)]].to_numpy()
+    qd = rows[[f"qd[{i}]" for i in range(1, 16)]].to_numpy()
+    np.testing.assert_allclose(rows["power"], (tau * qd).sum(axis=1), rtol=1e-9, atol=1e-15)
     P = np.linalg.norm(df[["P[1]", "P[2]", "P[3]"]].to_numpy(), axis=1)
     L = np.linalg.norm(df[["L[1]", "L[2]", "L[3]"]].to_numpy(), axis=1)
     assert P.max() < 1e-8 and L.max() < 1e-8

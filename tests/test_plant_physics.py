@@ -137,3 +137,35 @@ def test_fmu_state_restore_reproduces_the_run_bit_for_bit(plant_fmu: Path) -> No
         inst.close()
         other.close()
         fmu.cleanup()
+
+
+def test_grasp_edge_acts_at_the_communication_point(plant_fmu: Path) -> None:
+    """Setting `grasp` applies the capture at once: the outputs read next (by a new phase's
+    controller) show the velocities after the impulse, with P and L unchanged."""
+    fmu = load_fmu(plant_fmu)
+    inst = FmuInstance(fmu, "plant")
+    try:
+        inst.initialize(parameters={"target.v_start[2]": 0.05, "target.w_start[3]": 0.2})
+        tau = inst.real_vector([f"tau[{i + 1}]" for i in range(N_JOINTS)])
+        names = ["hand1.v[1]", "hand1.v[2]", "target.v[2]", "P[2]", "L[3]", "KE", "KE_lost"]
+        out = inst.real_vector(names)
+        f = smooth_torques(4)
+        for k in range(200):
+            inst.set(tau, f(k * 1e-3))
+            inst.step(1e-3)
+        before = dict(zip(names, inst.get(out).copy(), strict=True))
+        assert not inst.get_value("captured")
+        inst.set_boolean("grasp", True)
+        after = dict(zip(names, inst.get(out).copy(), strict=True))
+        assert inst.get_value("captured")
+        assert after["KE_lost"] > 1e-6 and after["KE"] < before["KE"]
+        assert after["KE"] + after["KE_lost"] == pytest.approx(before["KE"], rel=1e-12)
+        assert after["target.v[2]"] != before["target.v[2]"]
+        assert after["P[2]"] == pytest.approx(before["P[2]"], abs=1e-12)
+        assert after["L[3]"] == pytest.approx(before["L[3]"], abs=1e-12)
+        # the step after the event does not capture a second time
+        inst.step(1e-3)
+        assert inst.get(out)[names.index("KE_lost")] == after["KE_lost"]
+    finally:
+        inst.close()
+        fmu.cleanup()

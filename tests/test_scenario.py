@@ -71,17 +71,33 @@ duration = 0.5
 until = "hand1_at_goal"
 events_at_end = ["grasp"]
 parameters = { kp = 50.0 }
+[[runs.short.phases]]
+controller = "torque_optimal_controller"
+duration = 0.5
+parameters = { phase = 2 }
 """
     s = sc.load(_write(tmp_path, good))
     ph = s.runs["short"][0]
     assert (ph.name, ph.duration, ph.until, ph.parameters) == ("reach", 0.5, "hand1_at_goal",
                                                                {"kp": 50.0})
+    assert s.runs["short"][1].name == "phase2"
     for bad, msg in [("duration = 0.5", "duration = 0"), ("until = \"hand1_at_goal\"",
                                                           "until = \"never\"")]:
         with pytest.raises(sc.ScenarioError):
             sc.load(_write(tmp_path, good.replace(bad, msg)))
     with pytest.raises(sc.ScenarioError, match="unknown key"):
         sc.load(_write(tmp_path, good.replace("name = \"reach\"", "nmae = \"reach\"")))
+    with pytest.raises(sc.ScenarioError, match="tolerance"):
+        sc.load(_write(tmp_path, good.replace("duration = 0.5\nuntil", "tolerance = -1\n"
+                                              "duration = 0.5\nuntil")))
+    with pytest.raises(sc.ScenarioError, match="at most one"):
+        sc.load(_write(tmp_path, good.replace('["grasp"]', '["grasp", "release"]')))
+    last = good.replace('parameters = { phase = 2 }', 'parameters = { phase = 2 }\n'
+                        'events_at_end = ["release"]')
+    with pytest.raises(sc.ScenarioError, match="never act"):
+        sc.load(_write(tmp_path, last))
+    with pytest.raises(sc.ScenarioError, match="runs must be a table"):
+        sc.load(_write(tmp_path, "runs = [1]\n" + base))
 
 
 def test_overrides() -> None:

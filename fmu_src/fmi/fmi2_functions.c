@@ -233,8 +233,12 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     const char *cat = categories[i];
     int k;
     unsigned bit = 0;
-    if (!cat) bit = 0;
-    else if (strcmp(cat, "logStatusError") == 0) bit = FMU_LOG_STATUS_ERROR;
+    if (!cat) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "fmi2SetDebugLogging: category %zu is NULL; nothing was changed", i);
+      return fmi2Error;
+    }
+    if (strcmp(cat, "logStatusError") == 0) bit = FMU_LOG_STATUS_ERROR;
     else if (strcmp(cat, "logStatusWarning") == 0) bit = FMU_LOG_STATUS_WARNING;
     else if (strcmp(cat, "logEvents") == 0) bit = FMU_LOG_EVENTS;
     else if (strcmp(cat, "logCalls") == 0) bit = FMU_LOG_CALLS;
@@ -242,7 +246,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
       if (strcmp(cat, inst->def->log_categories_extra[k]) == 0) bit = FMU_LOG_MODEL0 << k;
     if (!bit) {
       fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-              "fmi2SetDebugLogging: unknown log category '%s'", cat ? cat : "(null)");
+              "fmi2SetDebugLogging: unknown log category '%s'; nothing was changed", cat);
       return fmi2Error;
     }
     mask |= bit;
@@ -540,7 +544,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 
 static int valid_state(fmu_instance *inst, const fmu_saved_state *s, const char *fname) {
   if (!s || s->h.magic != STATE_MAGIC || s->h.data_size != inst->def->data_size ||
-      memcmp(s->h.guid, inst->guid, sizeof s->h.guid) != 0) {
+      memcmp(s->h.guid, inst->guid, sizeof s->h.guid) != 0 ||
+      !(s->h.fsm_state & ALL_STATES) || (s->h.fsm_state & (s->h.fsm_state - 1))) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
             "%s: not a state of this FMU (wrong model, build or corrupted)", fname);
     return 0;
@@ -615,7 +620,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2Error;
   }
   memcpy(s, serializedState, need);
-  if (*FMUstate) fmu_free(inst, *FMUstate);
+  /* *FMUstate is an output only (FMI 2.0, 2.1.8): whatever it held is not ours to free. */
   *FMUstate = s;
   return fmi2OK;
 }

@@ -285,7 +285,20 @@ static void compute_outputs(fmu_instance *inst) {
   d->work = x[IX_E(n) + 2];
 }
 
-static void update_outputs(fmu_instance *inst) { compute_outputs(inst); }
+static int process_grasp_edge(fmu_instance *inst, double t);
+static fmi2Status state_from_parameters(fmu_instance *inst, int quiet);
+
+/* Outputs on demand. In Initialization Mode they follow the parameters. At a communication
+ * point a new edge of the grasp input is an event at that instant: the capture (or release) is
+ * applied before the outputs are read, so whoever reads them next (a new controller) sees the
+ * state after the impulse. */
+static void update_outputs(fmu_instance *inst) {
+  if (inst->state == FMU_STATE_INITIALIZATION) {
+    state_from_parameters(inst, 1);
+    return;
+  }
+  if (process_grasp_edge(inst, inst->time) == 0) compute_outputs(inst);
+}
 
 /* ---- capture and release ----------------------------------------------------------------- */
 
@@ -377,6 +390,14 @@ static void release(fmu_instance *inst, double t) {
   fmu_log(inst, fmi2OK, FMU_LOG_EVENTS, "t=%g: target released by hand 1", t);
 }
 
+/* A rising edge of the grasp input captures the target, a falling edge releases it. */
+static int process_grasp_edge(fmu_instance *inst, double t) {
+  plant_data *d = (plant_data *)inst->data;
+  if (d->grasp && !d->captured) return capture(inst, t);
+  if (!d->grasp && d->captured) release(inst, t);
+  return 0;
+}
+
 /* ---- invariants ----------------------------------------------------------------------------
  *
  * Free floating, the robot's linear and angular momentum are invariants of the exact flow (and
@@ -460,8 +481,8 @@ static int build(fmu_instance *inst, const char *resource_dir) {
                       base_q[] = SCN_BASE_QUAT_WXYZ, tsize[] = SCN_TARGET_SIZE,
                       tc[] = SCN_TARGET_CENTER, tq[] = SCN_TARGET_QUAT_WXYZ,
                       g1[] = SCN_GRASP_POINT_ARM1, g2[] = SCN_GRASP_POINT_ARM2;
-  int n, i, k, vr, vr_tau;
-  fmi2ValueReference tau_vrs[RBD_MAX_DOF];
+  int n, i, k, vr, vr_tau, vr_grasp;
+  fmi2ValueReference tau_vrs[RBD_MAX_DOF + 1];
   snprintf(path, sizeof path, "%s%s", resource_dir, PLANT_ROBOT_RESOURCE);
   if (rbd_model_load_urdf(&d->robot, path, err, sizeof err) != 0) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "cannot load robot %s: %s", path, err);
@@ -492,7 +513,7 @@ static int build(fmu_instance *inst, const char *resource_dir) {
   vr_tau = fmu_var_add_real_array(inst, "tau", n, FMU_INPUT, FMU_CONTINUOUS, "N.m", NULL,
                                   "Joint torque (arm joints, then reaction wheels)", jn, d->tau);
   for (i = 0; i < n; ++i) tau_vrs[i] = (fmi2ValueReference)(vr_tau + i);
-  fmu_var_add(inst, "grasp", FMU_BOOLEAN, FMU_INPUT, FMU_DISCRETE, NULL, NULL,
+  vr_grasp = fmu_var_add(inst, "grasp", FMU_BOOLEAN, FMU_INPUT, FMU_DISCRETE, NULL, NULL,
               "Grasp command for hand 1: on a rising edge the target is captured "
               "(perfectly inelastic, momentum kept), on a falling edge released",
               &d->grasp);
@@ -631,13 +652,24 @@ static int build(fmu_instance *inst, const char *resource_dir) {
                    "Sum over steps of the velocity correction (m/s, rad/s) that projects the "
                    "state back onto constant momentum: the integrator's own momentum drift",
                    &d->proj_corr, "solver.projection");
+  /* Direct dependencies: a grasp edge is applied at the communication point where it is set,
+   * so every velocity (and what follows from them) depends on `grasp`; poses, momentum, the
+   * energy integrals and the solver counters do not. `power` also depends on tau. */
+  if (vr_grasp < 0) return -1;
+  tau_vrs[n] = (fmi2ValueReference)vr_grasp;
   {
-    int last = inst->vt.nvars;
-    fmu_var_set_no_deps(inst, vr, last - vr);
+    int last = inst->vt.nvars, j;
+    for (j = vr; j < last; ++j) {
+      const char *nm = inst->vt.vars[j].name;
+      int velocity = strstr(nm, ".v[") || strstr(nm, ".w[") || strncmp(nm, "qd[", 3) == 0 ||
+                     strcmp(nm, "captured") == 0 || strcmp(nm, "KE") == 0 ||
+                     strcmp(nm, "KE_lost") == 0;
+      fmu_var_set_deps(inst, j, tau_vrs + n, velocity ? 1 : 0);
+    }
   }
   vr = fmu_var_add_real(inst, FMU_OUTPUT, FMU_CONTINUOUS, "W", NULL,
                         "Actuator power tau . qd", &d->power, "power");
-  if (vr >= 0) fmu_var_set_deps(inst, vr, tau_vrs, n);
+  if (vr >= 0) fmu_var_set_deps(inst, vr, tau_vrs, n + 1);
   return inst->vt.overflow ? -1 : 0;
 }
 
@@ -681,17 +713,20 @@ static void runtime_free(fmu_instance *inst) {
   inst->runtime = NULL;
 }
 
-static int check_vec(fmu_instance *inst, const char *name, const double *v, int n) {
+static int check_vec(fmu_instance *inst, int quiet, const char *name, const double *v, int n) {
   int i;
   for (i = 0; i < n; ++i)
     if (!isfinite(v[i])) {
-      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "parameter %s[%d] is not finite", name, i + 1);
+      if (!quiet) fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "parameter %s[%d] is not finite", name, i + 1);
       return -1;
     }
   return 0;
 }
 
-static fmi2Status exit_initialization(fmu_instance *inst) {
+/* The initial state from the parameters (fmi2ExitInitializationMode, and the outputs while in
+ * Initialization Mode). quiet: do not log invalid parameters (an output read in
+ * Initialization Mode just shows zeros until they are valid). */
+static fmi2Status state_from_parameters(fmu_instance *inst, int quiet) {
   plant_data *d = (plant_data *)inst->data;
   const int n = d->n;
   double *x = d->x, tq[4], R[9];
@@ -699,26 +734,29 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
   for (k = 0; k < 2; ++k) {
     d->hand_frame[k] = rbd_model_find_frame(&d->robot, d->hand_link[k]);
     if (d->hand_frame[k] < 0) {
-      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+      if (!quiet)
+        fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
               "hand%d.link: the robot has no link named '%s'", k + 1, d->hand_link[k]);
       return fmi2Error;
     }
     d->hand_body[k] = d->robot.frames[d->hand_frame[k]].body;
   }
-  if (check_vec(inst, "q_start", d->q_start, n) || check_vec(inst, "qd_start", d->qd_start, n) ||
-      check_vec(inst, "base.r_start", d->base_r_start, 3) ||
-      check_vec(inst, "base.quat_start", d->base_quat_start, 4) ||
-      check_vec(inst, "target.r_start", d->target_r_start, 3) ||
-      check_vec(inst, "target.quat_start", d->target_quat_start, 4))
+  if (check_vec(inst, quiet, "q_start", d->q_start, n) || check_vec(inst, quiet, "qd_start", d->qd_start, n) ||
+      check_vec(inst, quiet, "base.r_start", d->base_r_start, 3) ||
+      check_vec(inst, quiet, "base.quat_start", d->base_quat_start, 4) ||
+      check_vec(inst, quiet, "target.r_start", d->target_r_start, 3) ||
+      check_vec(inst, quiet, "target.quat_start", d->target_quat_start, 4))
     return fmi2Error;
   if (!(d->target_mass > 0) || !(d->target_size[0] > 0 && d->target_size[1] > 0 && d->target_size[2] > 0)) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+    if (!quiet)
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
             "target.mass (%g kg) and target.size (%g, %g, %g m) must be positive", d->target_mass,
             d->target_size[0], d->target_size[1], d->target_size[2]);
     return fmi2Error;
   }
   if (!(d->rtol > 0) || !(d->atol > 0) || !(d->max_step >= 0)) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+    if (!quiet)
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
             "solver.rtol (%g) and solver.atol (%g) must be positive, solver.maxStep (%g) >= 0",
             d->rtol, d->atol, d->max_step);
     return fmi2Error;
@@ -730,8 +768,9 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
       s1 += d->target_quat_start[i] * d->target_quat_start[i];
     }
     if (!(s0 > 1e-12) || !(s1 > 1e-12)) {
-      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-              "base.quat_start and target.quat_start must be non-zero quaternions");
+      if (!quiet)
+        fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+                "base.quat_start and target.quat_start must be non-zero quaternions");
       return fmi2Error;
     }
   }
@@ -763,10 +802,18 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
   d->solver_steps = d->solver_rhs = d->proj_corr = 0.0;
   robot_momentum_ref(inst);
   compute_outputs(inst);
-  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
-          "initialised: %d joints, robot mass %g kg, target mass %g kg, rtol %g, atol %g", n,
-          rbd_model_total_mass(&d->robot), d->target_mass, d->rtol, d->atol);
   return fmi2OK;
+}
+
+static fmi2Status exit_initialization(fmu_instance *inst) {
+  plant_data *d = (plant_data *)inst->data;
+  fmi2Status s = state_from_parameters(inst, 0);
+  if (s == fmi2OK)
+    fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
+            "initialised: %d joints, robot mass %g kg, target mass %g kg, rtol %g, atol %g",
+            d->n, rbd_model_total_mass(&d->robot), d->target_mass,
+            inst->tolerance_defined ? inst->tolerance : d->rtol, d->atol);
+  return s;
 }
 
 static fmi2Status do_step(fmu_instance *inst, double t, double h) {
@@ -781,14 +828,11 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
       fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "t=%g: input tau[%d] is not finite", t, i + 1);
       return fmi2Error;
     }
-  if (d->grasp && !d->captured) {
-    if (capture(inst, t) != 0) return fmi2Error;
-  } else if (!d->grasp && d->captured) {
-    release(inst, t);
-  }
+  if (process_grasp_edge(inst, t) != 0) return fmi2Error;
   memcpy(N_VGetArrayPointer(rt->y), d->x, (size_t)d->nx * sizeof(double));
   if (CVodeReInit(rt->cvode, t, rt->y) != CV_SUCCESS ||
-      CVodeSStolerances(rt->cvode, d->rtol, d->atol) != CV_SUCCESS ||
+      CVodeSStolerances(rt->cvode, inst->tolerance_defined ? inst->tolerance : d->rtol,
+                        d->atol) != CV_SUCCESS ||
       CVodeSetMaxStep(rt->cvode, d->max_step) != CV_SUCCESS ||
       CVodeSetStopTime(rt->cvode, t + h) != CV_SUCCESS) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "t=%g: CVODE could not be re-initialised", t);

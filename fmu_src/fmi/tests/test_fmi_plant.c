@@ -91,7 +91,23 @@ int main(int argc, char **argv) {
   CHECK(fmi2SetReal(c, &vr, 1, &x) == fmi2Error);
   CHECK(fmi2GetReal(c, &vr, 1, &x) == fmi2Error);
 
-  init(c);
+  /* a NULL log category is an error, not a crash */
+  {
+    const char *cats[1] = {NULL};
+    CHECK(fmi2SetDebugLogging(c, fmi2True, 1, cats) == fmi2Error);
+    CHECK(strstr(last_msg, "is NULL") != NULL);
+  }
+  /* in Initialization Mode the outputs follow the parameters */
+  CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+  CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+  {
+    fmi2ValueReference qv[2] = {vr_of(c, "base.quat[1]"), vr_of(c, "hand1.r[1]")};
+    double out[2] = {0, 0};
+    CHECK(fmi2GetReal(c, qv, 2, out) == fmi2OK);
+    CHECK(out[0] == 1.0);
+    CHECK(out[1] > 1.2 && out[1] < 1.4);
+  }
+  CHECK(fmi2ExitInitializationMode(c) == fmi2OK);
   /* fixed parameters cannot change after initialisation */
   vr = (fmi2ValueReference)vr_rtol;
   x = 1e-6;
@@ -125,7 +141,9 @@ int main(int argc, char **argv) {
     bytes[0] ^= 1;
     CHECK(fmi2DeSerializeFMUstate(c, bytes, size, &s2) == fmi2Error);
     bytes[0] ^= 1;
+    s2 = (fmi2FMUstate)&size; /* an output argument: its old value must not be freed */
     CHECK(fmi2DeSerializeFMUstate(c, bytes, size, &s2) == fmi2OK);
+    CHECK(s2 != (fmi2FMUstate)&size);
     CHECK(fmi2SetFMUstate(c, s2) == fmi2OK);
     for (k = 0; k < 20; ++k) CHECK(fmi2DoStep(c, 1e-3 + k * 1e-3, 1e-3, fmi2False) == fmi2OK);
     CHECK(fmi2GetReal(c, q2, 2, b) == fmi2OK);
