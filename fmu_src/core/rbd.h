@@ -38,8 +38,8 @@
  * - Quaternions are (w, x, y, z), unit norm, and represent the same rotation as R.
  * - No gravity: the system is in orbital free fall.
  * - All functions are reentrant: the model is read-only, everything else lives in rbd_data or the
- *   caller's arrays. Nothing allocates (rbd_model_load_urdf uses the heap only for URDF files
- *   larger than 64 KiB, and frees it before returning).
+ *   caller's arrays. Nothing allocates, except rbd_model_load_urdf, which reads the file into a
+ *   heap buffer and frees it before returning (load time only).
  */
 #ifndef RBD_H
 #define RBD_H

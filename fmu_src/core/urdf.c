@@ -10,9 +10,9 @@
  *     depth-first from the root link, children in file order, fixed joints merged into their
  *     parent body, every link becoming an rbd_frame.
  *
- * No heap allocation (rbd_model_load_urdf reads files up to 64 KiB into a stack buffer and only
- * larger ones into a malloc'd buffer, freed before it returns), no global mutable state, and a
- * locale-independent number parser (strtod would honour LC_NUMERIC of the host application).
+ * The parser allocates nothing; rbd_model_load_urdf reads the file into a heap buffer that it
+ * frees before it returns (load time only). No global mutable state, and a locale-independent
+ * number parser (strtod would honour LC_NUMERIC of the host application).
  */
 #include <errno.h>
 #include <math.h>
@@ -953,11 +953,12 @@ int rbd_model_parse_urdf(rbd_model *model, const char *xml, char *err, size_t er
 }
 
 int rbd_model_load_urdf(rbd_model *model, const char *path, char *err, size_t errlen) {
-  enum { STACK_BUF = 65536 };
-  char buf[STACK_BUF];
-  char *doc = buf;
+  /* The document goes to the heap: this is load time (instantiation), never the hot path, and
+   * importers may call fmi2Instantiate on threads with small stacks. */
+  char *doc = NULL;
   char msg[512];
   FILE *f;
+  long size;
   size_t n;
   int ret;
   if (err && errlen) err[0] = '\0';
@@ -971,33 +972,28 @@ int rbd_model_load_urdf(rbd_model *model, const char *path, char *err, size_t er
     if (err && errlen) snprintf(err, errlen, "cannot open URDF file '%s': %s", path, strerror(errno));
     return RBD_ERR_IO;
   }
-  n = fread(buf, 1, STACK_BUF - 1, f);
-  if (n == STACK_BUF - 1 && !feof(f)) {
-    /* larger than the stack buffer: the only heap use of the core, at load time */
-    long size;
-    if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0 ||
-        !(doc = (char *)malloc((size_t)size + 1))) {
-      fclose(f);
-      if (err && errlen) snprintf(err, errlen, "cannot read URDF file '%s': too large or not seekable", path);
-      return RBD_ERR_IO;
-    }
-    n = fread(doc, 1, (size_t)size, f);
-  }
-  if (ferror(f)) {
+  if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0 ||
+      !(doc = (char *)malloc((size_t)size + 1))) {
     fclose(f);
-    if (doc != buf) free(doc);
+    if (err && errlen) snprintf(err, errlen, "cannot read URDF file '%s': too large or not seekable", path);
+    return RBD_ERR_IO;
+  }
+  n = fread(doc, 1, (size_t)size, f);
+  if (ferror(f) || n != (size_t)size) {
+    fclose(f);
+    free(doc);
     if (err && errlen) snprintf(err, errlen, "cannot read URDF file '%s'", path);
     return RBD_ERR_IO;
   }
   fclose(f);
   doc[n] = '\0';
   if (strlen(doc) != n) {
-    if (doc != buf) free(doc);
+    free(doc);
     if (err && errlen) snprintf(err, errlen, "%s: not a text file (contains a NUL byte)", path);
     return RBD_ERR_XML;
   }
   ret = rbd_model_parse_urdf(model, doc, msg, sizeof msg);
-  if (doc != buf) free(doc);
+  free(doc);
   if (ret && err && errlen) snprintf(err, errlen, "%s: %s", path, msg);
   return ret;
 }
