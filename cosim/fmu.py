@@ -1,4 +1,4 @@
-"""A thin, fast layer over fmpy's FMI 2.0 co-simulation API.
+"""A thin, fast layer over fmpy's FMI 2.0 and FMI 3.0 co-simulation APIs.
 
 Variables are addressed by name; vectors of value references are prepared once
 (:meth:`FmuInstance.real_vector`) and read or written with preallocated ctypes buffers, so the
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Real, fmi2ValueReference
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 
@@ -55,14 +56,26 @@ class LoadedFmu:
         shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
 
+# FMI 3.0 type names -> the FMI 2.0 names the master checks connections with (Real, Integer).
+_FMI3_TYPES = {"Float64": "Real", "Int32": "Integer"}
+
+
 def load_fmu(path: str | Path) -> LoadedFmu:
-    """Read and extract an FMU (FMI 2.0 Co-Simulation)."""
+    """Read and extract an FMU (FMI 2.0 or FMI 3.0 Co-Simulation). The variables of an FMI 3.0
+    FMU are given the FMI 2.0 type names (Float64 -> Real, Int32 -> Integer) so that a 3.0
+    controller connects to a 2.0 plant by name, type and unit like any other."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"FMU not found: {path}")
     md = read_model_description(str(path))
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise FmuError(f"{path}: an FMI 2.0 Co-Simulation FMU is required")
+    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
+        raise FmuError(f"{path}: an FMI 2.0 or FMI 3.0 Co-Simulation FMU is required")
+    if md.fmiVersion == "3.0":
+        for v in md.modelVariables:
+            if v.type not in (*_FMI3_TYPES, "Boolean", "String"):
+                raise FmuError(f"{path}: variable '{v.name}' has type {v.type}, which the master "
+                               "does not handle")
+            v.type = _FMI3_TYPES.get(v.type, v.type)
     unzip = Path(extract(str(path), unzipdir=tempfile.mkdtemp(prefix="cosim_fmu_")))
     return LoadedFmu(path, md, unzip, {v.name: v for v in md.modelVariables})
 
@@ -73,7 +86,9 @@ class FmuInstance:
     def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False) -> None:
         self.fmu = fmu
         md = fmu.model_description
-        self.slave = FMU2Slave(
+        self.fmi3 = md.fmiVersion == "3.0"
+        slave_cls = FMU3Slave if self.fmi3 else FMU2Slave
+        self.slave = slave_cls(
             guid=md.guid,
             unzipDirectory=str(fmu.unzip_dir),
             modelIdentifier=md.coSimulation.modelIdentifier,
@@ -83,10 +98,30 @@ class FmuInstance:
         self._component = self.slave.component
         # Raw ctypes functions (argtypes set by fmpy): no per-call logging or conversion.
         dll = self.slave.dll
-        self._get_real = dll.fmi2GetReal
-        self._set_real = dll.fmi2SetReal
-        self._do_step = dll.fmi2DoStep
+        if self.fmi3:
+            self._vr_t, self._real_t, self._bool_t = fmi3ValueReference, fmi3Float64, fmi3Boolean
+            get3, set3 = dll.fmi3GetFloat64, dll.fmi3SetFloat64
+            self._get_real = lambda c, vr, n, buf: get3(c, vr, n, buf, n)
+            self._set_real = lambda c, vr, n, buf: set3(c, vr, n, buf, n)
+            self._get_bool_fn = dll.fmi3GetBoolean
+            self._set_bool_fn = dll.fmi3SetBoolean
+            self._step_out = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+            refs = tuple(ctypes.byref(x) for x in self._step_out)
+            step3 = dll.fmi3DoStep
+            self._do_step = lambda c, t, h, no_set: step3(c, t, h, no_set, *refs)
+        else:
+            self._vr_t, self._real_t, self._bool_t = fmi2ValueReference, fmi2Real, fmi2Boolean
+            self._get_real = dll.fmi2GetReal
+            self._set_real = dll.fmi2SetReal
+            self._get_bool_fn = dll.fmi2GetBoolean
+            self._set_bool_fn = dll.fmi2SetBoolean
+            self._do_step = dll.fmi2DoStep
+        self._api = "fmi3" if self.fmi3 else "fmi2"
         self.time = 0.0
+
+    def _bool_call(self, fn, vrs: ctypes.Array, n: int, buf: ctypes.Array) -> int:  # noqa: ANN001
+        return fn(self._component, vrs, n, buf, n) if self.fmi3 else fn(self._component, vrs, n,
+                                                                           buf)
 
     # ---- lookup -------------------------------------------------------------------------------
     def var(self, name: str) -> ScalarVariable:
@@ -96,30 +131,30 @@ class FmuInstance:
             raise FmuError(f"{self.fmu.path.name} has no variable '{name}'") from None
 
     def real_vector(self, names: Sequence[str]) -> RealVector:
-        vrs = (fmi2ValueReference * len(names))()
+        vrs = (self._vr_t * len(names))()
         for i, n in enumerate(names):
             v = self.var(n)
             if v.type != "Real":
                 raise FmuError(f"{self.fmu.path.name}: '{n}' is {v.type}, not Real")
             vrs[i] = v.valueReference
-        buf = (fmi2Real * len(names))()
+        buf = (self._real_t * len(names))()
         arr = np.ctypeslib.as_array(buf)
         return RealVector(tuple(names), vrs, buf, arr)
 
     def bool_vector(self, names: Sequence[str]) -> BoolVector:
-        vrs = (fmi2ValueReference * len(names))()
+        vrs = (self._vr_t * len(names))()
         for i, n in enumerate(names):
             v = self.var(n)
             if v.type != "Boolean":
                 raise FmuError(f"{self.fmu.path.name}: '{n}' is {v.type}, not Boolean")
             vrs[i] = v.valueReference
-        buf = (fmi2Boolean * len(names))()
+        buf = (self._bool_t * len(names))()
         return BoolVector(tuple(names), vrs, buf, np.ctypeslib.as_array(buf))
 
     def get_bool(self, vec: BoolVector) -> np.ndarray:
-        status = self.slave.dll.fmi2GetBoolean(self._component, vec.vrs, len(vec.names), vec.buf)
+        status = self._bool_call(self._get_bool_fn, vec.vrs, len(vec.names), vec.buf)
         if status > 1:
-            raise FmuError(f"{self.fmu.path.name}: fmi2GetBoolean failed (status {status})")
+            raise FmuError(f"{self.fmu.path.name}: {self._api}GetBoolean failed (status {status})")
         return vec.array
 
     # ---- values -------------------------------------------------------------------------------
@@ -127,7 +162,8 @@ class FmuInstance:
         """Read the vector into its buffer; returns a view (copy it to keep it)."""
         status = self._get_real(self._component, vec.vrs, len(vec.names), vec.buf)
         if status > 1:
-            raise FmuError(f"{self.fmu.path.name}: fmi2GetReal failed (status {status})")
+            raise FmuError(f"{self.fmu.path.name}: {self._api}GetReal/Float64 failed "
+                           f"(status {status})")
         return vec.array
 
     def set(self, vec: RealVector, values: np.ndarray | Sequence[float] | None = None) -> None:
@@ -135,47 +171,56 @@ class FmuInstance:
             vec.array[:] = values
         status = self._set_real(self._component, vec.vrs, len(vec.names), vec.buf)
         if status > 1:
-            raise FmuError(f"{self.fmu.path.name}: fmi2SetReal failed (status {status})")
+            raise FmuError(f"{self.fmu.path.name}: {self._api}SetReal/Float64 failed "
+                           f"(status {status})")
 
     def set_values(self, values: Mapping[str, float | bool | str]) -> None:
         """Set variables of any type by name (parameters, inputs)."""
         for name, value in values.items():
             v = self.var(name)
             vr = [v.valueReference]
+            sl = self.slave
             if v.type == "Real":
-                self.slave.setReal(vr, [float(value)])
+                (sl.setFloat64 if self.fmi3 else sl.setReal)(vr, [float(value)])
             elif v.type == "Boolean":
-                self.slave.setBoolean(vr, [bool(value)])
+                sl.setBoolean(vr, [bool(value)])
             elif v.type == "Integer":
-                self.slave.setInteger(vr, [int(value)])
+                (sl.setInt32 if self.fmi3 else sl.setInteger)(vr, [int(value)])
             else:
-                self.slave.setString(vr, [str(value)])
+                sl.setString(vr, [str(value)])
 
     def get_value(self, name: str) -> float | bool | str:
         v = self.var(name)
         vr = [v.valueReference]
+        sl = self.slave
         if v.type == "Real":
-            return self.slave.getReal(vr)[0]
+            return (sl.getFloat64 if self.fmi3 else sl.getReal)(vr)[0]
         if v.type == "Boolean":
-            return bool(self.slave.getBoolean(vr)[0])
+            return bool(sl.getBoolean(vr)[0])
         if v.type == "Integer":
-            return self.slave.getInteger(vr)[0]
+            return (sl.getInt32 if self.fmi3 else sl.getInteger)(vr)[0]
         s = self.slave.getString(vr)[0]
         return s.decode() if isinstance(s, bytes) else s
 
     def set_boolean(self, name: str, value: bool) -> None:
-        vr = (fmi2ValueReference * 1)(self.var(name).valueReference)
-        val = (fmi2Boolean * 1)(1 if value else 0)
-        status = self.slave.dll.fmi2SetBoolean(self._component, vr, 1, val)
+        vr = (self._vr_t * 1)(self.var(name).valueReference)
+        val = (self._bool_t * 1)(bool(value) if self.fmi3 else (1 if value else 0))
+        status = self._bool_call(self._set_bool_fn, vr, 1, val)
         if status > 1:
-            raise FmuError(f"{self.fmu.path.name}: fmi2SetBoolean('{name}') failed")
+            raise FmuError(f"{self.fmu.path.name}: {self._api}SetBoolean('{name}') failed")
 
     # ---- life cycle ---------------------------------------------------------------------------
     def initialize(self, start_time: float = 0.0, parameters: Mapping | None = None) -> None:
-        self.slave.setupExperiment(startTime=start_time)
-        if parameters:
-            self.set_values(parameters)
-        self.slave.enterInitializationMode()
+        if self.fmi3:
+            # FMI 3.0: parameters in Instantiated, the experiment is part of the mode change.
+            if parameters:
+                self.set_values(parameters)
+            self.slave.enterInitializationMode(startTime=start_time)
+        else:
+            self.slave.setupExperiment(startTime=start_time)
+            if parameters:
+                self.set_values(parameters)
+            self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
         self.time = start_time
 
@@ -183,7 +228,8 @@ class FmuInstance:
         status = self._do_step(self._component, self.time, h, 1)
         if status > 1:  # fmi2Warning is logged by the FMU and the step is valid
             raise FmuError(
-                f"{self.fmu.path.name}: fmi2DoStep at t={self.time:.6f} s returned status {status}"
+                f"{self.fmu.path.name}: {self._api}DoStep at t={self.time:.6f} s returned "
+                f"status {status}"
             )
         self.time += h
 

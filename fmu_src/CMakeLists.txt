@@ -36,3 +36,11 @@ target_include_directories(test_fmi_plant PRIVATE fmi fmi/tests ${FMI_HEADERS_DI
 target_link_libraries(test_fmi_plant PRIVATE rbd_core SUNDIALS::cvode_static
   SUNDIALS::nvecserial_static SUNDIALS::sunnonlinsolfixedpoint_static SUNDIALS::generic_static m)
 add_test(NAME fmi_plant COMMAND test_fmi_plant ${PLANT_TEST_RESOURCES}/)
+
+# The same plant through the FMI 3.0 entry points (fmi3_functions.c).
+add_executable(test_fmi3_plant fmi/tests/test_fmi3_plant.c $<TARGET_OBJECTS:plant_obj>
+               $<TARGET_OBJECTS:fmi3_layer>)
+target_include_directories(test_fmi3_plant PRIVATE fmi fmi/tests ${FMI_HEADERS_DIR})
+target_link_libraries(test_fmi3_plant PRIVATE rbd_core SUNDIALS::cvode_static
+  SUNDIALS::nvecserial_static SUNDIALS::sunnonlinsolfixedpoint_static SUNDIALS::generic_static m)
+add_test(NAME fmi3_plant COMMAND test_fmi3_plant ${PLANT_TEST_RESOURCES}/)

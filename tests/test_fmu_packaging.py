@@ -7,6 +7,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import fmpy
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
@@ -26,12 +27,31 @@ def test_fmpy_validate_finds_no_problem(fmu: Path) -> None:
     assert validate_fmu(str(fmu)) == []
 
 
+# FMI version -> (platform directory of the binary, prefix of every exported function)
+PLATFORM = {"2.0": ("linux64", "fmi2"), "3.0": ("x86_64-linux", "fmi3")}
+
+
+def test_every_fmu_has_its_fmi3_twin() -> None:
+    names = {p.stem for p in FMUS}
+    fmi2 = {n for n in names if not n.endswith("_fmi3")}
+    assert fmi2 >= {"space_robot_plant", "rac_controller", "torque_optimal_controller"}
+    assert names == fmi2 | {f"{n}_fmi3" for n in fmi2}
+    for p in FMUS:
+        md = read_model_description(str(p))
+        assert md.fmiVersion == ("3.0" if p.stem.endswith("_fmi3") else "2.0"), p
+        assert md.coSimulation is not None and md.modelExchange is None
+        assert md.coSimulation.modelIdentifier == p.stem.removesuffix("_fmi3")
+
+
 def _binary(fmu: Path, tmp_path: Path) -> Path:
     md = read_model_description(str(fmu))
     ident = md.coSimulation.modelIdentifier
+    platform, _ = PLATFORM[md.fmiVersion]
     with zipfile.ZipFile(fmu) as z:
-        z.extract(f"binaries/linux64/{ident}.so", tmp_path)
-    return tmp_path / "binaries" / "linux64" / f"{ident}.so"
+        binaries = [n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")]
+        assert binaries == [f"binaries/{platform}/{ident}.so"], binaries
+        z.extract(f"binaries/{platform}/{ident}.so", tmp_path)
+    return tmp_path / "binaries" / platform / f"{ident}.so"
 
 
 @pytest.mark.parametrize("fmu", FMUS, ids=lambda p: p.stem)
@@ -49,9 +69,18 @@ def test_only_fmi_functions_are_exported(fmu: Path, tmp_path: Path) -> None:
                          capture_output=True, text=True, check=True).stdout
     syms = {line.split()[-1] for line in out.splitlines() if " T " in line}
     assert syms, "no exported functions"
-    foreign = sorted(s for s in syms if not s.startswith("fmi2"))
+    version = read_model_description(str(fmu)).fmiVersion
+    _, prefix = PLATFORM[version]
+    foreign = sorted(s for s in syms if not s.startswith(prefix))
     assert not foreign, foreign
-    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate"} <= syms
+    if version == "2.0":
+        assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate"} <= syms
+    else:
+        # the complete FMI 3.0 API (the unsupported functions return fmi3Error)
+        header = Path(fmpy.__file__).parent / "c-code" / "fmi3Functions.h"
+        api = set(re.findall(r"^FMI3_Export \w+TYPE\s+(fmi3\w+);", header.read_text(), re.M))
+        assert len(api) > 70 and {"fmi3InstantiateCoSimulation", "fmi3DoStep"} <= api
+        assert syms == api, (sorted(api - syms), sorted(syms - api))
 
 
 def test_guids_are_derived_not_typed() -> None:

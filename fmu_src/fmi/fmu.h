@@ -1,11 +1,13 @@
 /*
- * fmu.h -- the shared FMI 2.0 Co-Simulation layer every model of this package reuses.
+ * fmu.h -- the shared FMI Co-Simulation layer (FMI 2.0 and 3.0) every model of this package
+ * reuses.
  *
  * A model (the plant, each controller) is a small `config.h` + `model.c` that provides one
  * `fmu_model_def`: the size of its plain-data state and a handful of callbacks. This layer owns
- * everything else: the fmi2* entry points and their state machine (fmi2_functions.c), the variable
- * table (vartable.c), logging (log.c), and the modelDescription.xml writer with the derived GUID
- * (model_description.c).
+ * everything else: instances, the state machine and the value checks (fmu_core.c), the fmi2* and
+ * fmi3* entry points over them (fmi2_functions.c, fmi3_functions.c), the variable table
+ * (vartable.c), logging (log.c), and the modelDescription.xml writers for 2.0 and 3.0 with the
+ * derived GUID / instantiation token (model_description.c).
  *
  * One variable table feeds both the C accessors and the XML: a model *builds* its table at
  * instantiation (it may depend on the robot read from resources/, e.g. tau[1..ndof]); the build
@@ -24,6 +26,7 @@
 #include <stddef.h>
 
 #include "fmi2Functions.h"
+#include "fmi3FunctionTypes.h" /* fmi3LogMessageCallback (the FMI 3.0 layer, fmi3_functions.c) */
 
 #ifdef __cplusplus
 extern "C" {
@@ -115,6 +118,9 @@ typedef struct fmu_instance {
   char *instance_name;
   char guid[64];
   fmi2CallbackFunctions cb;
+  int fmi_version;         /* 2 (fmi2_functions.c, the default) or 3 (fmi3_functions.c) */
+  fmi3InstanceEnvironment env3;   /* FMI 3.0: the importer's instanceEnvironment */
+  fmi3LogMessageCallback log3;    /* FMI 3.0: logMessage (no varargs), may be NULL */
   int logging_on;
   unsigned log_mask;
   fmu_state state;
@@ -178,6 +184,11 @@ size_t fmu_write_model_description(const fmu_instance *inst, const char *guid, c
                                    size_t size);
 /* The GUID derived from the description (hash of the XML written with an empty GUID). */
 void fmu_derive_guid(const fmu_instance *inst, char guid[64]);
+/* The same for the FMI 3.0 description (same variable table, fmiVersion="3.0"): the
+ * instantiationToken is the hash of the 3.0 XML written with an empty token. */
+size_t fmu_write_model_description3(const fmu_instance *inst, const char *token, char *buf,
+                                    size_t size);
+void fmu_derive_guid3(const fmu_instance *inst, char token[64]);
 
 /* Build an instance without an importer (fmu_mdgen and C tests). Returns NULL on failure. */
 fmu_instance *fmu_instantiate_standalone(const fmu_model_def *def, const char *resource_dir);

@@ -1,4 +1,5 @@
-/* log.c -- logging and memory through the importer's callbacks. */
+/* log.c -- logging and memory through the importer's callbacks (FMI 2.0 or 3.0 logger; FMI 3.0
+ * has no memory callbacks, so its instances use calloc/free). */
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -23,6 +24,11 @@ void fmu_log(fmu_instance *inst, fmi2Status status, unsigned category, const cha
   va_start(ap, fmt);
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
+  if (inst->fmi_version == 3 && !inst->standalone) {
+    /* FMI 3.0: logMessage has no format and no instance name; NULL means no logging. */
+    if (inst->log3) inst->log3(inst->env3, (fmi3Status)status, cat, msg);
+    return;
+  }
   if (inst->standalone || !inst->cb.logger) {
     fprintf(stderr, "[%s] %s: %s\n", cat, inst->instance_name ? inst->instance_name : "", msg);
     return;

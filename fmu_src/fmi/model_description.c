@@ -134,10 +134,8 @@ static void write_units(writer *w, const fmu_instance *inst) {
   if (any) w_str(w, "  </UnitDefinitions>\n");
 }
 
-static void write_variable(writer *w, const fmu_instance *inst, int vr) {
-  const fmu_var *v = &inst->vt.vars[vr];
-  const char *value = (const char *)inst->data + v->offset;
-  w_str(w, "    <ScalarVariable");
+/* Attributes every variable element has, in FMI 2.0 and 3.0 alike. */
+static void write_common_attrs(writer *w, const fmu_var *v, int vr) {
   w_attr(w, "name", v->name);
   w_fmt(w, " valueReference=\"%d\"", vr);
   if (v->description) w_attr(w, "description", v->description);
@@ -146,41 +144,51 @@ static void write_variable(writer *w, const fmu_instance *inst, int vr) {
   if (v->causality == FMU_OUTPUT || v->causality == FMU_CALCULATED_PARAMETER ||
       v->causality == FMU_LOCAL)
     w_str(w, " initial=\"calculated\"");
-  w_str(w, ">\n      ");
+}
+
+/* unit, displayUnit and start of a Real / Integer / Boolean (the same in 2.0 and 3.0). */
+static void write_type_attrs(writer *w, const fmu_var *v, const char *value) {
   switch (v->type) {
     case FMU_REAL: {
       double x;
       memcpy(&x, value, sizeof x);
-      w_str(w, "<Real");
       if (v->unit) w_attr(w, "unit", v->unit);
       if (v->display_unit) w_attr(w, "displayUnit", v->display_unit);
       if (has_start(v)) w_fmt(w, " start=\"%.17g\"", x);
-      w_str(w, "/>");
       break;
     }
     case FMU_INTEGER: {
       int x;
       memcpy(&x, value, sizeof x);
-      w_str(w, "<Integer");
       if (has_start(v)) w_fmt(w, " start=\"%d\"", x);
-      w_str(w, "/>");
       break;
     }
     case FMU_BOOLEAN: {
       int x;
       memcpy(&x, value, sizeof x);
-      w_str(w, "<Boolean");
       if (has_start(v)) w_fmt(w, " start=\"%s\"", x ? "true" : "false");
-      w_str(w, "/>");
       break;
     }
-    case FMU_STRING:
-      w_str(w, "<String");
-      if (has_start(v)) w_attr(w, "start", value);
-      w_str(w, "/>");
+    default:
       break;
   }
-  w_str(w, "\n    </ScalarVariable>\n");
+}
+
+static void write_variable(writer *w, const fmu_instance *inst, int vr) {
+  const fmu_var *v = &inst->vt.vars[vr];
+  const char *value = (const char *)inst->data + v->offset;
+  w_str(w, "    <ScalarVariable");
+  write_common_attrs(w, v, vr);
+  w_str(w, ">\n      ");
+  if (v->type != FMU_STRING) {
+    static const char *const elem2[] = {"<Real", "<Integer", "<Boolean"};
+    w_str(w, elem2[v->type]);
+    write_type_attrs(w, v, value);
+  } else {
+    w_str(w, "<String");
+    if (has_start(v)) w_attr(w, "start", value);
+  }
+  w_str(w, "/>\n    </ScalarVariable>\n");
 }
 
 static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
@@ -246,6 +254,86 @@ static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
   w_str(w, "  </ModelStructure>\n</fmiModelDescription>\n");
 }
 
+/* ---- FMI 3.0 ------------------------------------------------------------------------------ */
+
+/* The same variable as write_variable in FMI 3.0 form: <Float64|Int32|Boolean|String .../>. */
+static void write_variable3(writer *w, const fmu_instance *inst, int vr) {
+  const fmu_var *v = &inst->vt.vars[vr];
+  const char *value = (const char *)inst->data + v->offset;
+  static const char *const elem[] = {"Float64", "Int32", "Boolean", "String"};
+  w_fmt(w, "    <%s", elem[v->type]);
+  write_common_attrs(w, v, vr);
+  if (v->type != FMU_STRING) {
+    write_type_attrs(w, v, value);
+    w_str(w, "/>\n");
+  } else if (has_start(v)) {
+    w_str(w, ">\n      <Start");
+    w_attr(w, "value", value);
+    w_str(w, "/>\n    </String>\n");
+  } else {
+    w_str(w, "/>\n");
+  }
+}
+
+/* modelDescription.xml for FMI 3.0 Co-Simulation. The independent variable `time`, required by
+ * FMI 3.0, is not in the table: its value reference is the table size (fmi3GetFloat64 of it
+ * returns the instance time). ModelStructure refers to value references, not indices. */
+static void write_all3(writer *w, const fmu_instance *inst, const char *token) {
+  const fmu_model_def *d = inst->def;
+  int k;
+  w_str(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
+  w_attr(w, "fmiVersion", "3.0");
+  w_attr(w, "modelName", d->model_name);
+  w_attr(w, "instantiationToken", token);
+  w_attr(w, "description", d->description);
+  w_attr(w, "version", d->version);
+  w_attr(w, "generationTool", "dual-arm space robot FMU layer (fmu_mdgen)");
+  w_attr(w, "variableNamingConvention", "structured");
+  w_str(w, ">\n  <CoSimulation");
+  w_attr(w, "modelIdentifier", d->model_identifier);
+  w_str(w, " canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\""
+           " canSerializeFMUState=\"true\" providesDirectionalDerivatives=\"false\""
+           " providesAdjointDerivatives=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\""
+           " maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\""
+           " canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>\n");
+  write_units(w, inst);
+  w_str(w, "  <LogCategories>\n"
+           "    <Category name=\"logStatusError\" description=\"Errors (always on)\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"Warnings (always on)\"/>\n"
+           "    <Category name=\"logEvents\" description=\"Events: initialization, grasp, phase changes\"/>\n"
+           "    <Category name=\"logCalls\" description=\"Every FMI function call\"/>\n");
+  for (k = 0; k < 4 && d->log_categories_extra[k]; ++k) {
+    w_str(w, "    <Category");
+    w_attr(w, "name", d->log_categories_extra[k]);
+    w_str(w, "/>\n");
+  }
+  w_str(w, "  </LogCategories>\n");
+  w_str(w, "  <DefaultExperiment startTime=\"0\" stepSize=\"0.001\"/>\n  <ModelVariables>\n");
+  w_fmt(w, "    <Float64 name=\"time\" valueReference=\"%d\" causality=\"independent\""
+           " variability=\"continuous\" description=\"Simulation time\"/>\n",
+        inst->vt.nvars);
+  for (k = 0; k < inst->vt.nvars; ++k) write_variable3(w, inst, k);
+  w_str(w, "  </ModelVariables>\n  <ModelStructure>\n");
+  for (k = 0; k < inst->vt.nvars; ++k) {
+    const fmu_var *v = &inst->vt.vars[k];
+    int j;
+    if (v->causality != FMU_OUTPUT) continue;
+    w_fmt(w, "    <Output valueReference=\"%d\"", k);
+    if (v->ndeps >= 0) {
+      w_str(w, " dependencies=\"");
+      for (j = 0; j < v->ndeps; ++j) w_fmt(w, j ? " %u" : "%u", v->deps[j]);
+      w_str(w, "\"");
+    }
+    w_str(w, "/>\n");
+  }
+  for (k = 0; k < inst->vt.nvars; ++k) {
+    const fmu_var *v = &inst->vt.vars[k];
+    if (v->causality != FMU_OUTPUT && v->causality != FMU_CALCULATED_PARAMETER) continue;
+    w_fmt(w, "    <InitialUnknown valueReference=\"%d\"/>\n", k);
+  }
+  w_str(w, "  </ModelStructure>\n</fmiModelDescription>\n");
+}
+
 static void guid_from_hash(uint64_t h1, uint64_t h2, char guid[64]) {
   snprintf(guid, 64, "{%08" PRIx32 "-%04" PRIx32 "-%04" PRIx32 "-%04" PRIx32 "-%012" PRIx64 "}",
            (uint32_t)(h1 >> 32), (uint32_t)((h1 >> 16) & 0xffffu), (uint32_t)(h1 & 0xffffu),
@@ -267,5 +355,23 @@ size_t fmu_write_model_description(const fmu_instance *inst, const char *guid, c
     guid = derived;
   }
   write_all(&w, inst, guid);
+  return w.len;
+}
+
+void fmu_derive_guid3(const fmu_instance *inst, char token[64]) {
+  writer w = {NULL, 0, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
+  write_all3(&w, inst, "");
+  guid_from_hash(w.h1, w.h2, token);
+}
+
+size_t fmu_write_model_description3(const fmu_instance *inst, const char *token, char *buf,
+                                    size_t size) {
+  char derived[64];
+  writer w = {buf, size, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
+  if (!token) {
+    fmu_derive_guid3(inst, derived);
+    token = derived;
+  }
+  write_all3(&w, inst, token);
   return w.len;
 }

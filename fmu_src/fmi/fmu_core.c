@@ -1,0 +1,556 @@
+/* fmu_core.c -- what the FMI 2.0 and FMI 3.0 entry points share (see fmu_core.h): the instance,
+ * the call-sequence checks, the value checks (all-or-nothing sets, NaN rejection, settability),
+ * the FMU-state copy and the step bookkeeping. Moved here unchanged from fmi2_functions.c; the
+ * only additions are the FMI 3.0 Boolean representation, the FMI 3.0 `time` variable and the
+ * version-dependent names in messages. */
+#include <math.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_core.h"
+
+static int is3(const fmu_instance *inst) { return inst->fmi_version == 3; }
+
+static const char *state_name(const fmu_instance *inst) {
+  switch (inst->state) {
+    case FMU_STATE_INSTANTIATED: return "Instantiated";
+    case FMU_STATE_INITIALIZATION: return "InitializationMode";
+    case FMU_STATE_STEP_COMPLETE: return is3(inst) ? "StepMode" : "StepComplete";
+    case FMU_STATE_STEP_FAILED: return "StepFailed";
+    case FMU_STATE_STEP_CANCELED: return "StepCanceled";
+    case FMU_STATE_TERMINATED: return "Terminated";
+    case FMU_STATE_ERROR: return "Error";
+    default: return "Fatal";
+  }
+}
+
+fmu_instance *fmu_core_enter(void *c, unsigned allowed, const char *fname) {
+  fmu_instance *inst = (fmu_instance *)c;
+  if (!inst) return NULL;
+  if (inst->logging_on && (inst->log_mask & FMU_LOG_CALLS))
+    fmu_log(inst, fmi2OK, FMU_LOG_CALLS, "%s", fname);
+  if (!(inst->state & allowed)) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: not allowed in state %s", fname,
+            state_name(inst));
+    return NULL;
+  }
+  return inst;
+}
+
+#define ENTER(c, allowed, fname)                                \
+  fmu_instance *inst = fmu_core_enter((c), (allowed), (fname)); \
+  if (!inst) return fmi2Error
+
+/* ---- instance lifetime ------------------------------------------------------------------- */
+
+void fmu_core_instance_free(fmu_instance *inst) {
+  if (!inst) return;
+  if (inst->runtime && inst->def->runtime_free) inst->def->runtime_free(inst);
+  fmu_free(inst, inst->vt.vars);
+  fmu_free(inst, inst->vt.arena);
+  fmu_free(inst, inst->vt.dep_pool);
+  fmu_free(inst, inst->data);
+  fmu_free(inst, inst->data_at_start);
+  fmu_free(inst, inst->instance_name);
+  fmu_free(inst, inst);
+}
+
+fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
+                                    const char *resource_dir, int logging_on) {
+  fmu_instance tmp;
+  fmu_instance *inst;
+  const fmu_model_def *def = proto->def;
+  size_t nlen = strlen(name) + 1;
+  memset(&tmp, 0, sizeof tmp);
+  tmp.def = def;
+  tmp.standalone = proto->standalone;
+  tmp.cb = proto->cb;
+  tmp.fmi_version = proto->fmi_version;
+  tmp.env3 = proto->env3;
+  tmp.log3 = proto->log3;
+  inst = (fmu_instance *)fmu_calloc(&tmp, 1, sizeof *inst);
+  if (!inst) return NULL;
+  *inst = tmp;
+  inst->instance_name = (char *)fmu_calloc(inst, nlen, 1);
+  if (inst->instance_name) memcpy(inst->instance_name, name, nlen);
+  inst->logging_on = logging_on;
+  inst->log_mask = ~0u;
+  inst->vt.capacity = def->max_vars;
+  inst->vt.arena_size = (size_t)def->max_vars * 160u;
+  inst->vt.dep_capacity = def->max_vars * 4 + 256;
+  inst->vt.vars = (fmu_var *)fmu_calloc(inst, (size_t)def->max_vars, sizeof(fmu_var));
+  inst->vt.arena = (char *)fmu_calloc(inst, inst->vt.arena_size, 1);
+  inst->vt.dep_pool =
+      (fmi2ValueReference *)fmu_calloc(inst, (size_t)inst->vt.dep_capacity, sizeof(fmi2ValueReference));
+  inst->data = fmu_calloc(inst, 1, def->data_size);
+  inst->data_at_start = fmu_calloc(inst, 1, def->data_size);
+  if (!inst->instance_name || !inst->vt.vars || !inst->vt.arena || !inst->vt.dep_pool ||
+      !inst->data || !inst->data_at_start) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "out of memory while instantiating");
+    fmu_core_instance_free(inst);
+    return NULL;
+  }
+  if (strlen(resource_dir) >= sizeof inst->resource_dir) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "resource path too long");
+    fmu_core_instance_free(inst);
+    return NULL;
+  }
+  strcpy(inst->resource_dir, resource_dir);
+  if (def->build(inst, inst->resource_dir) != 0 || inst->vt.overflow) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "the model could not be built from %s",
+            inst->resource_dir);
+    fmu_core_instance_free(inst);
+    return NULL;
+  }
+  if (is3(inst))
+    fmu_derive_guid3(inst, inst->guid);
+  else
+    fmu_derive_guid(inst, inst->guid);
+  memcpy(inst->data_at_start, inst->data, def->data_size);
+  if (def->runtime_create && def->runtime_create(inst) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "could not create the solver runtime");
+    fmu_core_instance_free(inst);
+    return NULL;
+  }
+  inst->state = FMU_STATE_INSTANTIATED;
+  inst->outputs_dirty = 1;
+  return inst;
+}
+
+fmu_instance *fmu_instantiate_standalone(const fmu_model_def *def, const char *resource_dir) {
+  fmu_instance proto;
+  char path[1024];
+  size_t n = strlen(resource_dir);
+  if (n == 0 || n + 2 > sizeof path) return NULL;
+  memcpy(path, resource_dir, n + 1);
+  if (path[n - 1] != '/') strcat(path, "/");
+  memset(&proto, 0, sizeof proto);
+  proto.def = def;
+  proto.standalone = 1;
+  return fmu_core_instance_new(&proto, "standalone", path, 0);
+}
+
+void fmu_free_standalone(fmu_instance *inst) { fmu_core_instance_free(inst); }
+
+/* ---- logging, experiment, modes ---------------------------------------------------------- */
+
+fmi2Status fmu_core_set_debug_logging(fmu_instance *inst, int logging_on, size_t n,
+                                      const char *const categories[], const char *fname) {
+  size_t i;
+  unsigned mask = 0;
+  if (n > 0 && !categories) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: categories is NULL", fname);
+    return fmi2Error;
+  }
+  for (i = 0; i < n; ++i) {
+    const char *cat = categories[i];
+    int k;
+    unsigned bit = 0;
+    if (!cat) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "%s: category %zu is NULL; nothing was changed", fname, i);
+      return fmi2Error;
+    }
+    if (strcmp(cat, "logStatusError") == 0) bit = FMU_LOG_STATUS_ERROR;
+    else if (strcmp(cat, "logStatusWarning") == 0) bit = FMU_LOG_STATUS_WARNING;
+    else if (strcmp(cat, "logEvents") == 0) bit = FMU_LOG_EVENTS;
+    else if (strcmp(cat, "logCalls") == 0) bit = FMU_LOG_CALLS;
+    for (k = 0; k < 4 && !bit && inst->def->log_categories_extra[k]; ++k)
+      if (strcmp(cat, inst->def->log_categories_extra[k]) == 0) bit = FMU_LOG_MODEL0 << k;
+    if (!bit) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "%s: unknown log category '%s'; nothing was changed", fname, cat);
+      return fmi2Error;
+    }
+    mask |= bit;
+  }
+  inst->logging_on = logging_on ? 1 : 0;
+  inst->log_mask = n == 0 ? ~0u : mask;
+  return fmi2OK;
+}
+
+fmi2Status fmu_core_setup_experiment(fmu_instance *inst, int tolerance_defined, double tolerance,
+                                     double start_time, int stop_time_defined, double stop_time,
+                                     const char *fname) {
+  if (!isfinite(start_time) ||
+      (stop_time_defined && !(isfinite(stop_time) && stop_time >= start_time)) ||
+      (tolerance_defined && !(isfinite(tolerance) && tolerance > 0))) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: invalid arguments (startTime %g, stopTime %g defined %d, "
+            "tolerance %g defined %d)",
+            fname, start_time, stop_time, stop_time_defined, tolerance, tolerance_defined);
+    return fmi2Error;
+  }
+  inst->start_time = start_time;
+  inst->time = start_time;
+  inst->stop_time_defined = stop_time_defined ? 1 : 0;
+  inst->stop_time = stop_time;
+  inst->tolerance_defined = tolerance_defined ? 1 : 0;
+  inst->tolerance = tolerance;
+  return fmi2OK;
+}
+
+void fmu_core_enter_initialization(fmu_instance *inst) {
+  inst->time = inst->start_time;
+  inst->state = FMU_STATE_INITIALIZATION;
+  inst->outputs_dirty = 1;
+}
+
+fmi2Status fmu_core_exit_initialization(fmu_instance *inst) {
+  fmi2Status s = inst->def->exit_initialization ? inst->def->exit_initialization(inst) : fmi2OK;
+  if (s > fmi2Warning) {
+    inst->state = FMU_STATE_ERROR;
+    return s;
+  }
+  inst->state = FMU_STATE_STEP_COMPLETE;
+  inst->outputs_dirty = 1;
+  return s;
+}
+
+void fmu_core_reset(fmu_instance *inst) {
+  memcpy(inst->data, inst->data_at_start, inst->def->data_size);
+  if (inst->def->state_restored) inst->def->state_restored(inst);
+  inst->time = 0.0;
+  inst->start_time = 0.0;
+  inst->stop_time_defined = 0;
+  inst->tolerance_defined = 0;
+  inst->state = FMU_STATE_INSTANTIATED;
+  inst->outputs_dirty = 1;
+}
+
+/* ---- values ------------------------------------------------------------------------------ */
+
+static int is_time(long time_vr, unsigned vr) { return time_vr >= 0 && vr == (unsigned)time_vr; }
+
+static int check_vrs(fmu_instance *inst, const unsigned vr[], size_t nvr, fmu_type type,
+                     long time_vr, const char *fname) {
+  size_t i;
+  static const char *const tname2[] = {"Real", "Integer", "Boolean", "String"};
+  static const char *const tname3[] = {"Float64", "Int32", "Boolean", "String"};
+  const char *const *tname = is3(inst) ? tname3 : tname2;
+  if (nvr > 0 && !vr) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: vr is NULL", fname);
+    return -1;
+  }
+  for (i = 0; i < nvr; ++i) {
+    if (is_time(time_vr, vr[i])) {
+      if (type != FMU_REAL) {
+        fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: variable 'time' (vr %u) is not a %s",
+                fname, vr[i], tname[type]);
+        return -1;
+      }
+      continue;
+    }
+    if (vr[i] >= (unsigned)inst->vt.nvars) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: unknown value reference %u", fname,
+              vr[i]);
+      return -1;
+    }
+    if (inst->vt.vars[vr[i]].type != type) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: variable '%s' (vr %u) is not a %s",
+              fname, inst->vt.vars[vr[i]].name, vr[i], tname[type]);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+static int check_settable(fmu_instance *inst, const fmu_var *v, unsigned vr, const char *fname) {
+  const char *why = NULL;
+  switch (v->causality) {
+    case FMU_INPUT:
+      break;
+    case FMU_PARAMETER:
+      if (v->variability == FMU_FIXED &&
+          !(inst->state & (FMU_STATE_INSTANTIATED | FMU_STATE_INITIALIZATION)))
+        why = is3(inst)
+                  ? "is a fixed parameter and can only be set before fmi3ExitInitializationMode"
+                  : "is a fixed parameter and can only be set before fmi2ExitInitializationMode";
+      break;
+    default:
+      why = "is not an input or a parameter";
+  }
+  if (!why && v->variability == FMU_CONSTANT) why = "is a constant";
+  if (why) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: variable '%s' (vr %u) %s", fname,
+            v->name, vr, why);
+    return -1;
+  }
+  return 0;
+}
+
+static void *value_ptr(fmu_instance *inst, unsigned vr) {
+  return (char *)inst->data + inst->vt.vars[vr].offset;
+}
+
+static void refresh_outputs(fmu_instance *inst) {
+  if (inst->outputs_dirty && inst->def->update_outputs &&
+      (inst->state & (FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE))) {
+    inst->def->update_outputs(inst);
+  }
+  if (inst->state & (FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE)) inst->outputs_dirty = 0;
+}
+
+/* Get: check state, references, types and the array, refresh outputs, copy elem-size values. */
+fmi2Status fmu_core_get_values(void *c, const unsigned vr[], size_t nvr, void *value,
+                               fmu_type type, size_t elem, long time_vr, const char *fname) {
+  size_t i;
+  ENTER(c, FMU_GET_STATES, fname);
+  if (check_vrs(inst, vr, nvr, type, time_vr, fname)) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: value is NULL", fname);
+    return fmi2Error;
+  }
+  refresh_outputs(inst);
+  for (i = 0; i < nvr; ++i) {
+    if (is_time(time_vr, vr[i])) {
+      ((double *)value)[i] = inst->time;
+    } else if (type == FMU_STRING) {
+      ((const char **)value)[i] = (const char *)value_ptr(inst, vr[i]);
+    } else if (type == FMU_BOOLEAN && elem == sizeof(bool)) {
+      int b;
+      memcpy(&b, value_ptr(inst, vr[i]), sizeof b);
+      ((bool *)value)[i] = b != 0;
+    } else {
+      memcpy((char *)value + i * elem, value_ptr(inst, vr[i]), elem);
+    }
+  }
+  return fmi2OK;
+}
+
+/* The value a set would store, or an error (logged) that rejects the whole call. */
+static int check_value(fmu_instance *inst, const fmu_var *v, fmu_type type, const void *value,
+                       size_t i, const char *fname) {
+  if (type == FMU_REAL && !isfinite(((const double *)value)[i])) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: non-finite value %g for '%s' rejected; nothing was set", fname,
+            ((const double *)value)[i], v->name);
+    return -1;
+  }
+  if (type == FMU_STRING) {
+    const char *str = ((const char *const *)value)[i];
+    if (!str || strlen(str) >= FMU_STRING_LEN) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "%s: value for '%s' is NULL or longer than %d characters; nothing was set", fname,
+              v->name, FMU_STRING_LEN - 1);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* Set, all or nothing: every reference, its settability and its value are checked first. */
+fmi2Status fmu_core_set_values(void *c, const unsigned vr[], size_t nvr, const void *value,
+                               fmu_type type, size_t elem, long time_vr, const char *fname) {
+  size_t i;
+  ENTER(c, FMU_SET_STATES, fname);
+  if (check_vrs(inst, vr, nvr, type, time_vr, fname)) return fmi2Error;
+  if (nvr > 0 && !value) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: value is NULL", fname);
+    return fmi2Error;
+  }
+  for (i = 0; i < nvr; ++i) {
+    const fmu_var *v;
+    if (is_time(time_vr, vr[i])) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+              "%s: variable 'time' (vr %u) is the independent variable and cannot be set", fname,
+              vr[i]);
+      return fmi2Error;
+    }
+    v = &inst->vt.vars[vr[i]];
+    if (check_settable(inst, v, vr[i], fname) || check_value(inst, v, type, value, i, fname))
+      return fmi2Error;
+  }
+  for (i = 0; i < nvr; ++i) {
+    void *dst = value_ptr(inst, vr[i]);
+    if (type == FMU_STRING) {
+      strcpy((char *)dst, ((const char *const *)value)[i]);
+    } else if (type == FMU_BOOLEAN) {
+      int b = elem == sizeof(bool) ? (((const bool *)value)[i] ? 1 : 0)
+                                   : (((const fmi2Boolean *)value)[i] ? 1 : 0);
+      memcpy(dst, &b, sizeof b);
+    } else {
+      memcpy(dst, (const char *)value + i * elem, elem);
+    }
+  }
+  if (nvr) inst->outputs_dirty = 1;
+  return fmi2OK;
+}
+
+/* ---- FMU state ----------------------------------------------------------------------------- */
+
+#define STATE_MAGIC UINT64_C(0x31554d46524b5344) /* "DSKRFMU1" */
+
+typedef struct {
+  uint64_t magic;
+  char guid[64];
+  uint64_t data_size;
+  double time, start_time, stop_time;
+  int32_t fsm_state, stop_time_defined;
+} state_header;
+
+typedef struct {
+  state_header h;
+  /* followed by data_size bytes of model data */
+} fmu_saved_state;
+
+static unsigned char *saved_data(fmu_saved_state *s) { return (unsigned char *)(s + 1); }
+
+fmi2Status fmu_core_get_state(void *c, void **state, const char *fname) {
+  fmu_saved_state *s;
+  ENTER(c, FMU_ALL_STATES, fname);
+  if (!state) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: FMUstate is NULL", fname);
+    return fmi2Error;
+  }
+  s = (fmu_saved_state *)*state;
+  if (s && (s->h.magic != STATE_MAGIC || s->h.data_size != inst->def->data_size)) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: *FMUstate is not a state of this FMU (pass NULL for a new one)", fname);
+    return fmi2Error;
+  }
+  if (!s) {
+    s = (fmu_saved_state *)fmu_calloc(inst, 1, sizeof *s + inst->def->data_size);
+    if (!s) {
+      fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: out of memory", fname);
+      return fmi2Error;
+    }
+  }
+  s->h.magic = STATE_MAGIC;
+  memcpy(s->h.guid, inst->guid, sizeof s->h.guid);
+  s->h.data_size = inst->def->data_size;
+  s->h.time = inst->time;
+  s->h.start_time = inst->start_time;
+  s->h.stop_time = inst->stop_time;
+  s->h.fsm_state = (int32_t)inst->state;
+  s->h.stop_time_defined = inst->stop_time_defined;
+  memcpy(saved_data(s), inst->data, inst->def->data_size);
+  *state = s;
+  return fmi2OK;
+}
+
+static int valid_state(fmu_instance *inst, const fmu_saved_state *s, const char *fname) {
+  if (!s || s->h.magic != STATE_MAGIC || s->h.data_size != inst->def->data_size ||
+      memcmp(s->h.guid, inst->guid, sizeof s->h.guid) != 0 ||
+      !(s->h.fsm_state & FMU_ALL_STATES) || (s->h.fsm_state & (s->h.fsm_state - 1))) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: not a state of this FMU (wrong model, build or corrupted)", fname);
+    return 0;
+  }
+  return 1;
+}
+
+fmi2Status fmu_core_set_state(void *c, void *state, const char *fname) {
+  fmu_saved_state *s = (fmu_saved_state *)state;
+  ENTER(c, FMU_ALL_STATES, fname);
+  if (!valid_state(inst, s, fname)) return fmi2Error;
+  memcpy(inst->data, saved_data(s), inst->def->data_size);
+  inst->time = s->h.time;
+  inst->start_time = s->h.start_time;
+  inst->stop_time = s->h.stop_time;
+  inst->stop_time_defined = s->h.stop_time_defined;
+  inst->state = (fmu_state)s->h.fsm_state;
+  inst->outputs_dirty = 1;
+  if (inst->def->state_restored) inst->def->state_restored(inst);
+  return fmi2OK;
+}
+
+fmi2Status fmu_core_free_state(void *c, void **state, const char *fname) {
+  ENTER(c, FMU_ALL_STATES, fname);
+  if (!state) return fmi2OK;
+  fmu_free(inst, *state);
+  *state = NULL;
+  return fmi2OK;
+}
+
+fmi2Status fmu_core_serialized_state_size(void *c, void *state, size_t *size, const char *fname) {
+  ENTER(c, FMU_ALL_STATES, fname);
+  if (!size || !valid_state(inst, (fmu_saved_state *)state, fname)) return fmi2Error;
+  *size = sizeof(fmu_saved_state) + inst->def->data_size;
+  return fmi2OK;
+}
+
+fmi2Status fmu_core_serialize_state(void *c, void *state, unsigned char bytes[], size_t size,
+                                    const char *fname) {
+  size_t need;
+  ENTER(c, FMU_ALL_STATES, fname);
+  need = sizeof(fmu_saved_state) + inst->def->data_size;
+  if (!valid_state(inst, (fmu_saved_state *)state, fname)) return fmi2Error;
+  if (!bytes || size < need) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: buffer of %zu bytes is too small (%zu needed)", fname, size, need);
+    return fmi2Error;
+  }
+  memcpy(bytes, state, need);
+  return fmi2OK;
+}
+
+fmi2Status fmu_core_deserialize_state(void *c, const unsigned char bytes[], size_t size,
+                                      void **state, const char *fname) {
+  size_t need;
+  fmu_saved_state *s;
+  state_header h;
+  ENTER(c, FMU_ALL_STATES, fname);
+  need = sizeof(fmu_saved_state) + inst->def->data_size;
+  if (!bytes || !state || size != need) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: expected %zu bytes, got %zu", fname,
+            need, size);
+    return fmi2Error;
+  }
+  memcpy(&h, bytes, sizeof h);
+  if (!valid_state(inst, (const fmu_saved_state *)(const void *)&h, fname)) return fmi2Error;
+  s = (fmu_saved_state *)fmu_calloc(inst, 1, need);
+  if (!s) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "%s: out of memory", fname);
+    return fmi2Error;
+  }
+  memcpy(s, bytes, need);
+  /* *FMUstate is an output only (FMI 2.0, 2.1.8; FMI 3.0 the same): its old value is not ours. */
+  *state = s;
+  return fmi2OK;
+}
+
+/* ---- co-simulation step -------------------------------------------------------------------- */
+
+fmi2Status fmu_core_do_step(fmu_instance *inst, double t, double h, const char *fname) {
+  fmi2Status s;
+  double tol;
+  if (!isfinite(t) || !isfinite(h) || h <= 0.0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: communication step size must be positive and finite (t=%g, h=%g)", fname, t, h);
+    return fmi2Error;
+  }
+  tol = 1e-9 * (fabs(inst->time) > 1.0 ? fabs(inst->time) : 1.0);
+  if (fabs(t - inst->time) > tol) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: currentCommunicationPoint %.17g does not match the FMU time %.17g", fname, t,
+            inst->time);
+    return fmi2Error;
+  }
+  if (inst->stop_time_defined && t + h > inst->stop_time + tol) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: step to %.17g goes beyond the stop time %.17g", fname, t + h, inst->stop_time);
+    return fmi2Error;
+  }
+  s = inst->def->do_step(inst, inst->time, h);
+  inst->outputs_dirty = 1;
+  switch (s) {
+    case fmi2OK:
+    case fmi2Warning:
+      inst->time = t + h;
+      break;
+    case fmi2Discard:
+      inst->state = FMU_STATE_STEP_FAILED;
+      break;
+    case fmi2Fatal:
+      inst->state = FMU_STATE_FATAL;
+      break;
+    default:
+      inst->state = FMU_STATE_ERROR;
+      s = fmi2Error;
+  }
+  return s;
+}

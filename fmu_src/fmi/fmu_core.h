@@ -1,0 +1,64 @@
+/* fmu_core.h -- internal to the FMI layer: what fmi2_functions.c and fmi3_functions.c share.
+ *
+ * The instance, its state machine masks, the checks of every value reference, type, value and
+ * settability (sets are all-or-nothing), the FMU-state copy and the step bookkeeping live in
+ * fmu_core.c, written once; each version's file is only the entry points of its C API, which
+ * translate their arguments and call these. Status values are fmi2Status: fmi2OK..fmi2Fatal have
+ * the same numeric values as fmi3OK..fmi3Fatal. `fname` is the entry point's name, for messages. */
+#ifndef FMU_CORE_H
+#define FMU_CORE_H
+
+#include "fmu.h"
+
+#define FMU_ALL_STATES                                                                        \
+  (FMU_STATE_INSTANTIATED | FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE |              \
+   FMU_STATE_STEP_FAILED | FMU_STATE_STEP_CANCELED | FMU_STATE_TERMINATED | FMU_STATE_ERROR)
+#define FMU_GET_STATES                                                                        \
+  (FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE | FMU_STATE_STEP_FAILED |               \
+   FMU_STATE_STEP_CANCELED | FMU_STATE_TERMINATED | FMU_STATE_ERROR)
+#define FMU_SET_STATES (FMU_STATE_INSTANTIATED | FMU_STATE_INITIALIZATION | FMU_STATE_STEP_COMPLETE)
+
+/* The instance when `c` is one and the call is allowed in its state, else NULL (logged). */
+fmu_instance *fmu_core_enter(void *c, unsigned allowed, const char *fname);
+
+/* A new instance built from resource_dir (a local path ending in '/'). proto carries def, the
+ * importer's callbacks (cb for FMI 2.0; fmi_version, env3, log3 for FMI 3.0) and standalone.
+ * Derives inst->guid from the description of proto->fmi_version. NULL (logged) on failure. */
+fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
+                                    const char *resource_dir, int logging_on);
+void fmu_core_instance_free(fmu_instance *inst);
+
+fmi2Status fmu_core_set_debug_logging(fmu_instance *inst, int logging_on, size_t n,
+                                      const char *const categories[], const char *fname);
+/* Check and store the experiment (fmi2SetupExperiment; the arguments of fmi3EnterInitializationMode). */
+fmi2Status fmu_core_setup_experiment(fmu_instance *inst, int tolerance_defined, double tolerance,
+                                     double start_time, int stop_time_defined, double stop_time,
+                                     const char *fname);
+void fmu_core_enter_initialization(fmu_instance *inst);
+fmi2Status fmu_core_exit_initialization(fmu_instance *inst);
+void fmu_core_reset(fmu_instance *inst);
+
+/* Get / set values of one type. elem is the size of one importer value; for FMU_BOOLEAN it also
+ * selects the representation (sizeof(int): fmi2Boolean, sizeof(bool): fmi3Boolean; the model
+ * stores an int). time_vr is the value reference of the independent variable `time` that is not
+ * in the table (FMI 3.0: inst->vt.nvars; gets return inst->time, sets are refused), or -1. */
+fmi2Status fmu_core_get_values(void *c, const unsigned vr[], size_t nvr, void *value,
+                               fmu_type type, size_t elem, long time_vr, const char *fname);
+fmi2Status fmu_core_set_values(void *c, const unsigned vr[], size_t nvr, const void *value,
+                               fmu_type type, size_t elem, long time_vr, const char *fname);
+
+/* FMU state (a copy of the plain data and the instance's clock and mode). */
+fmi2Status fmu_core_get_state(void *c, void **state, const char *fname);
+fmi2Status fmu_core_set_state(void *c, void *state, const char *fname);
+fmi2Status fmu_core_free_state(void *c, void **state, const char *fname);
+fmi2Status fmu_core_serialized_state_size(void *c, void *state, size_t *size, const char *fname);
+fmi2Status fmu_core_serialize_state(void *c, void *state, unsigned char bytes[], size_t size,
+                                    const char *fname);
+fmi2Status fmu_core_deserialize_state(void *c, const unsigned char bytes[], size_t size,
+                                      void **state, const char *fname);
+
+/* One communication step from FMU_STATE_STEP_COMPLETE (checked by the caller): argument checks,
+ * the model's do_step, the new time and state. */
+fmi2Status fmu_core_do_step(fmu_instance *inst, double t, double h, const char *fname);
+
+#endif /* FMU_CORE_H */
