@@ -35,6 +35,13 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
     common = t1 <= t_ind[-1] + 1e-12
     tn_ind_on1 = np.interp(t1[common], t_ind, tn_ind)
     below = float(np.mean(tn1[common] < tn_ind_on1)) if common.any() else float("nan")
+    above = (tn1[common] >= tn_ind_on1).astype(int)
+    edges = np.diff(np.concatenate([[0], above, [0]]))
+    tc = t1[common]
+    spans = [(tc[a], tc[b - 1]) for a, b in zip(np.where(edges == 1)[0],
+                                               np.where(edges == -1)[0], strict=True)
+             if tc[b - 1] > tc[a]]
+    where_above = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in spans) or "nowhere"
     # arm 2 in phase I: its own motion
     h2 = vec(ph1, "hand2.r")
     h2_disp = float(np.linalg.norm(h2[-1] - h2[0]))
@@ -88,7 +95,8 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
          verdict(s2["final_hand2_to_grasp2_m"] < 1e-3)),
         ("Fig. 4: the torque norm of phase I is always smaller than the individual one",
          f"phase-I abs(tau) is below the individual one at {below * 100:.1f} % of the common "
-         f"time steps; peak {s1['peak_tau_norm_Nm']:.3g} vs {si['peak_tau_norm_Nm']:.3g} N m; "
+         f"time steps (not below at {where_above}, where the individual torque passes through "
+         f"its minima); peak {s1['peak_tau_norm_Nm']:.3g} vs {si['peak_tau_norm_Nm']:.3g} N m; "
          f"RMS {s1['rms_tau_norm_Nm']:.3g} vs {si['rms_tau_norm_Nm']:.3g} N m",
          v_fig4),
         ("Section 4: the energy of the coordinated control (phases I + II) is about one "
