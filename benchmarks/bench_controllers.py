@@ -31,11 +31,6 @@ from cosim.paths import fmu_dir  # noqa: E402
 
 N = 15
 V3 = (1, 2, 3)
-INPUTS = ([f"base.r[{i}]" for i in V3] + [f"base.quat[{i}]" for i in (1, 2, 3, 4)]
-          + [f"base.v[{i}]" for i in V3] + [f"base.w[{i}]" for i in V3]
-          + [f"q[{i}]" for i in range(1, N + 1)] + [f"qd[{i}]" for i in range(1, N + 1)]
-          + [f"target.r[{i}]" for i in V3] + [f"target.quat[{i}]" for i in (1, 2, 3, 4)]
-          + [f"grasp1.r[{i}]" for i in V3] + [f"grasp2.r[{i}]" for i in V3])
 TAU = [f"tau[{i}]" for i in range(1, N + 1)]
 CASES = [("rac_controller", {}, "eq. (25) individual RAC, 15x15"),
          ("torque_optimal_controller", {"phase": 1}, "phase I torque-optimal, 12x15"),
@@ -89,8 +84,9 @@ def fmpy_times(steps: int) -> list[tuple[str, float, float]]:
         try:
             ctl.initialize(parameters=params)
             plant.initialize(parameters=held if params.get("phase") == 2 else None)
-            c_in, c_tau = ctl.real_vector(INPUTS), ctl.real_vector(TAU)
-            p_in, p_tau = plant.real_vector(INPUTS), plant.real_vector(TAU)
+            inputs = fmu.names("input")  # connected by name to the plant outputs
+            c_in, c_tau = ctl.real_vector(inputs), ctl.real_vector(TAU)
+            p_in, p_tau = plant.real_vector(inputs), plant.real_vector(TAU)
             x = plant.get(p_in).copy()
             t0 = time.perf_counter()
             for k in range(steps):

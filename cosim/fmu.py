@@ -52,6 +52,11 @@ class LoadedFmu:
     unzip_dir: Path
     variables: dict[str, ScalarVariable]
 
+    def names(self, causality: str, type_: str | None = "Real") -> list[str]:
+        """Names of the variables of a causality (and type; None: any), in description order."""
+        return [v.name for v in self.model_description.modelVariables
+                if v.causality == causality and (type_ is None or v.type == type_)]
+
     def cleanup(self) -> None:
         shutil.rmtree(self.unzip_dir, ignore_errors=True)
 

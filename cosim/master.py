@@ -97,7 +97,7 @@ def check_connection(plant: LoadedFmu, ctrl: LoadedFmu) -> tuple[list[str], list
     in another unit."""
     pv, cv = plant.variables, ctrl.variables
     name = ctrl.path.name
-    inputs = [v.name for v in ctrl.model_description.modelVariables if v.causality == "input"]
+    inputs = ctrl.names("input", None)
     for n in inputs:
         c = cv[n]
         p = pv.get(n)
@@ -112,8 +112,7 @@ def check_connection(plant: LoadedFmu, ctrl: LoadedFmu) -> tuple[list[str], list
         if _unit(c) != _unit(p):
             raise ConnectionMismatchError(
                 f"{name}: input '{n}' is in '{_unit(c)}', the plant output in '{_unit(p)}'")
-    torques = [v.name for v in plant.model_description.modelVariables
-               if v.causality == "input" and v.type == "Real"]
+    torques = plant.names("input")
     for n in torques:
         c = cv.get(n)
         if c is None or c.causality != "output":
@@ -221,8 +220,7 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
     steps = [max(1, int(round(ph.duration / h))) for ph in phases]
     n_rows = sum(steps) + 1
     plant = FmuInstance(plant_f, "plant")
-    plant_outs = [v.name for v in plant_f.model_description.modelVariables
-                  if v.causality == "output" and v.type == "Real"]
+    plant_outs = plant_f.names("output")
     index = {n: i for i, n in enumerate(plant_outs)}
     # outputs that depend directly on the torques (power): read again after tau is set, so that a
     # row holds the plant outputs that go with its own torque
@@ -230,16 +228,14 @@ def _simulate(scenario: Scenario, run_name: str, phases: list[Phase], plant_f: L
     feedthrough = [u.variable.name for u in plant_f.model_description.outputs
                    if u.variable.type == "Real" and u.dependencies is not None
                    and any(d.name in torque_set for d in u.dependencies)]
-    plant_bools = [v.name for v in plant_f.model_description.modelVariables
-                   if v.causality == "output" and v.type == "Boolean"]
+    plant_bools = plant_f.names("output", "Boolean")
     # columns: time, phase, grasp command, plant outputs, torques, controller diagnostics
     torque_names = connections[0][1]
     diag_cols: list[str] = []
     diag_of_phase: list[list[str]] = []
     for path in ctrl_files:
         cf = cache.get(path)
-        names = [v.name for v in cf.model_description.modelVariables
-                 if v.causality == "output" and v.type == "Real" and v.name not in torque_names]
+        names = [n for n in cf.names("output") if n not in torque_names]
         diag_of_phase.append(names)
         for n in names:
             col = f"{path.stem}.{n}"

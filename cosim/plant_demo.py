@@ -12,15 +12,6 @@ from cosim.fmu import FmuInstance, load_fmu
 from cosim.results import write_csv_atomic
 
 
-def output_names(inst: FmuInstance) -> list[str]:
-    """All Real outputs of an FMU, in model-description order."""
-    return [
-        v.name
-        for v in inst.fmu.model_description.modelVariables
-        if v.causality == "output" and v.type == "Real"
-    ]
-
-
 def run_constant_torque(
     fmu_file: str | Path,
     *,
@@ -37,11 +28,10 @@ def run_constant_torque(
     inst = FmuInstance(fmu, "plant")
     try:
         inst.initialize()
-        tau_names = [v.name for v in fmu.model_description.modelVariables
-                     if v.causality == "input" and v.name.startswith("tau[")]
+        tau_names = [n for n in fmu.names("input") if n.startswith("tau[")]
         tau = inst.real_vector(tau_names)
         inst.set(tau, torque * (-1.0) ** np.arange(len(tau_names)))
-        outs = inst.real_vector(output_names(inst))
+        outs = inst.real_vector(fmu.names("output"))
         nsteps = int(round(duration / step))
         rows = [np.concatenate(([0.0], inst.get(outs), tau.array))]
         for k in tqdm(range(nsteps), disable=not progress, desc="plant", unit="step",

@@ -43,11 +43,6 @@ ATT_TOL_DEG = 1e-4  # deg, base attitude error bound
 MOM_TOL = 1e-8  # total momentum bound
 
 V3 = (1, 2, 3)
-INPUTS = ([f"base.r[{i}]" for i in V3] + [f"base.quat[{i}]" for i in (1, 2, 3, 4)]
-          + [f"base.v[{i}]" for i in V3] + [f"base.w[{i}]" for i in V3]
-          + [f"q[{i}]" for i in range(1, N + 1)] + [f"qd[{i}]" for i in range(1, N + 1)]
-          + [f"target.r[{i}]" for i in V3] + [f"target.quat[{i}]" for i in (1, 2, 3, 4)]
-          + [f"grasp1.r[{i}]" for i in V3] + [f"grasp2.r[{i}]" for i in V3])
 TAU = [f"tau[{i}]" for i in range(1, N + 1)]
 PLANT_OUT = ([f"P[{i}]" for i in V3] + [f"L[{i}]" for i in V3]
              + [f"hand{k}.r[{i}]" for k in (1, 2) for i in V3]
@@ -67,8 +62,7 @@ def closed_loop(segments: list[tuple[str, dict, float, bool]]) -> dict[str, np.n
     plant_fmu = load_fmu(fmu_dir() / "space_robot_plant.fmu")
     plant = FmuInstance(plant_fmu, "plant")
     plant.initialize()
-    p_in, p_tau, p_out = (plant.real_vector(INPUTS), plant.real_vector(TAU),
-                          plant.real_vector(PLANT_OUT))
+    p_tau, p_out = plant.real_vector(TAU), plant.real_vector(PLANT_OUT)
     t, plant_rows, ctrl_rows, tau_rows, seg_start = 0.0, [], [], [], []
     try:
         for ident, params, duration, grasp in segments:
@@ -76,8 +70,9 @@ def closed_loop(segments: list[tuple[str, dict, float, bool]]) -> dict[str, np.n
             ctl = FmuInstance(fmu, ident)
             try:
                 ctl.initialize(start_time=t, parameters=params)
-                c_in, c_tau, c_out = (ctl.real_vector(INPUTS), ctl.real_vector(TAU),
-                                      ctl.real_vector(CTRL_OUT))
+                inputs = fmu.names("input")  # connected by name to the plant outputs
+                p_in, c_in = plant.real_vector(inputs), ctl.real_vector(inputs)
+                c_tau, c_out = ctl.real_vector(TAU), ctl.real_vector(CTRL_OUT)
                 if grasp:
                     plant.set_boolean("grasp", True)
                 seg_start.append(len(plant_rows))

@@ -23,12 +23,6 @@ from cosim.paths import fmu_dir
 N = 15
 H = 1e-3
 TAU = [f"tau[{i}]" for i in range(1, N + 1)]
-V3 = (1, 2, 3)
-CTRL_INPUTS = ([f"base.r[{i}]" for i in V3] + [f"base.quat[{i}]" for i in (1, 2, 3, 4)]
-               + [f"base.v[{i}]" for i in V3] + [f"base.w[{i}]" for i in V3]
-               + [f"q[{i}]" for i in range(1, N + 1)] + [f"qd[{i}]" for i in range(1, N + 1)]
-               + [f"target.r[{i}]" for i in V3] + [f"target.quat[{i}]" for i in (1, 2, 3, 4)]
-               + [f"grasp1.r[{i}]" for i in V3] + [f"grasp2.r[{i}]" for i in V3])
 
 
 def _fmu3_path(ident: str) -> Path:
@@ -230,13 +224,14 @@ def test_fmi3_controller_gives_the_same_tau_as_its_fmi2_twin(ident: str, params:
             else:
                 c3.slave.setFloat64([c3.vr[name]], [float(value)])
         c3.slave.exitInitializationMode()
-        p_in, p_tau = plant.real_vector(CTRL_INPUTS), plant.real_vector(TAU)
-        c_in, c_tau = c2.real_vector(CTRL_INPUTS), c2.real_vector(TAU)
+        inputs = c2.fmu.names("input")  # connected by name to the plant outputs
+        p_in, p_tau = plant.real_vector(inputs), plant.real_vector(TAU)
+        c_in, c_tau = c2.real_vector(inputs), c2.real_vector(TAU)
         max_tau = 0.0
         for _ in range(200):
             x = plant.get(p_in).copy()
             c2.set(c_in, x)
-            c3.set(CTRL_INPUTS, x)
+            c3.set(inputs, x)
             c2.step(H)
             c3.step(H)
             tau2 = c2.get(c_tau).copy()

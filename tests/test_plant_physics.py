@@ -109,8 +109,7 @@ def test_fmu_state_restore_reproduces_the_run_bit_for_bit(plant_fmu: Path) -> No
     other = FmuInstance(fmu, "b")
     try:
         inst.initialize()
-        outs = inst.real_vector([v.name for v in fmu.model_description.modelVariables
-                                 if v.causality == "output" and v.type == "Real"])
+        outs = inst.real_vector(fmu.names("output"))
         f = smooth_torques(3)
         _continue(inst, f, 0.0, 300, outs)
         inst.set_boolean("grasp", True)  # the capture happens in the continued part

@@ -60,6 +60,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   (void)visible;
   memset(&probe, 0, sizeof probe);
   probe.def = &FMU_MODEL;
+  probe.fmi_version = 2;
   probe.instance_name = (char *)(instanceName ? instanceName : "");
   if (!functions || !functions->logger) return NULL; /* nobody to tell */
   probe.cb = *functions;
@@ -89,27 +90,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     return NULL;
   }
   inst = fmu_core_instance_new(&probe, instanceName, path, loggingOn);
-  if (!inst) return NULL;
-  if (strcmp(inst->guid, fmuGUID) != 0) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-            "fmi2Instantiate: GUID mismatch: modelDescription.xml says %s but the model built "
-            "from %s has %s (are resources/ and the binary from the same build?)",
-            fmuGUID, path, inst->guid);
-    fmu_core_instance_free(inst);
-    return NULL;
-  }
-  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS, "instantiated %s (%d variables) from %s",
-          FMU_MODEL.model_identifier, inst->vt.nvars, path);
-  return inst;
+  return fmu_core_accept(inst, fmuGUID, "GUID", "fmi2Instantiate", path);
 }
 
-void fmi2FreeInstance(fmi2Component c) {
-  fmu_instance *inst = (fmu_instance *)c;
-  if (!inst) return;
-  if (inst->logging_on && (inst->log_mask & FMU_LOG_CALLS))
-    fmu_log(inst, fmi2OK, FMU_LOG_CALLS, "fmi2FreeInstance");
-  fmu_core_instance_free(inst);
-}
+void fmi2FreeInstance(fmi2Component c) { fmu_core_free_logged(c, "fmi2FreeInstance"); }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {

@@ -82,29 +82,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
   memcpy(path, resourcePath, n + 1);
   if (path[n - 1] != '/') strcat(path, "/");
   inst = fmu_core_instance_new(&probe, instanceName, path, loggingOn ? 1 : 0);
-  if (!inst) return NULL;
-  if (strcmp(inst->guid, instantiationToken) != 0) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-            "fmi3InstantiateCoSimulation: instantiationToken mismatch: modelDescription.xml says "
-            "%s but the model built from %s has %s (are resources/ and the binary from the same "
-            "build?)",
-            instantiationToken, path, inst->guid);
-    fmu_core_instance_free(inst);
-    return NULL;
-  }
   (void)earlyReturnAllowed; /* allowed, never used: steps always run to completion */
-  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS, "instantiated %s (%d variables, FMI 3.0) from %s",
-          FMU_MODEL.model_identifier, inst->vt.nvars, path);
-  return inst;
+  return fmu_core_accept(inst, instantiationToken, "instantiationToken",
+                         "fmi3InstantiateCoSimulation", path);
 }
 
-void fmi3FreeInstance(fmi3Instance c) {
-  fmu_instance *inst = (fmu_instance *)c;
-  if (!inst) return;
-  if (inst->logging_on && (inst->log_mask & FMU_LOG_CALLS))
-    fmu_log(inst, fmi2OK, FMU_LOG_CALLS, "fmi3FreeInstance");
-  fmu_core_instance_free(inst);
-}
+void fmi3FreeInstance(fmi3Instance c) { fmu_core_free_logged(c, "fmi3FreeInstance"); }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined,
                                        fmi3Float64 tolerance, fmi3Float64 startTime,

@@ -58,6 +58,30 @@ void fmu_core_instance_free(fmu_instance *inst) {
   fmu_free(inst, inst);
 }
 
+fmu_instance *fmu_core_accept(fmu_instance *inst, const char *expected, const char *what,
+                              const char *fname, const char *resource_dir) {
+  if (!inst) return NULL;
+  if (strcmp(inst->guid, expected) != 0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "%s: %s mismatch: modelDescription.xml says %s but the model built from %s has %s "
+            "(are resources/ and the binary from the same build?)",
+            fname, what, expected, resource_dir, inst->guid);
+    fmu_core_instance_free(inst);
+    return NULL;
+  }
+  fmu_log(inst, fmi2OK, FMU_LOG_EVENTS, "instantiated %s (%d variables, FMI %d.0) from %s",
+          inst->def->model_identifier, inst->vt.nvars, inst->fmi_version, resource_dir);
+  return inst;
+}
+
+void fmu_core_free_logged(void *c, const char *fname) {
+  fmu_instance *inst = (fmu_instance *)c;
+  if (!inst) return;
+  if (inst->logging_on && (inst->log_mask & FMU_LOG_CALLS))
+    fmu_log(inst, fmi2OK, FMU_LOG_CALLS, "%s", fname);
+  fmu_core_instance_free(inst);
+}
+
 fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
                                     const char *resource_dir, int logging_on) {
   fmu_instance tmp;

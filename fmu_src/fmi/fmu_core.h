@@ -27,6 +27,13 @@ fmu_instance *fmu_core_enter(void *c, unsigned allowed, const char *fname);
 fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
                                     const char *resource_dir, int logging_on);
 void fmu_core_instance_free(fmu_instance *inst);
+/* fmiXInstantiate's end: the identifier the importer read from modelDescription.xml (what:
+ * "GUID" or "instantiationToken") must be the one derived from the built model, else the
+ * instance is freed (logged, NULL); on success the instantiation is logged. */
+fmu_instance *fmu_core_accept(fmu_instance *inst, const char *expected, const char *what,
+                              const char *fname, const char *resource_dir);
+/* fmiXFreeInstance (NULL is allowed and ignored). */
+void fmu_core_free_logged(void *c, const char *fname);
 
 fmi2Status fmu_core_set_debug_logging(fmu_instance *inst, int logging_on, size_t n,
                                       const char *const categories[], const char *fname);

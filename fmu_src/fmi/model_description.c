@@ -191,25 +191,23 @@ static void write_variable(writer *w, const fmu_instance *inst, int vr) {
   w_str(w, "/>\n    </ScalarVariable>\n");
 }
 
-static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
-  const fmu_model_def *d = inst->def;
-  int k;
+/* <fmiModelDescription ...: the attributes 2.0 and 3.0 share, around the version's identifier
+ * (guid / instantiationToken). */
+static void write_root_attrs(writer *w, const fmu_model_def *d, const char *version,
+                             const char *id_attr, const char *id) {
   w_str(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
-  w_attr(w, "fmiVersion", "2.0");
+  w_attr(w, "fmiVersion", version);
   w_attr(w, "modelName", d->model_name);
-  w_attr(w, "guid", guid);
+  w_attr(w, id_attr, id);
   w_attr(w, "description", d->description);
   w_attr(w, "version", d->version);
   w_attr(w, "generationTool", "dual-arm space robot FMU layer (fmu_mdgen)");
   w_attr(w, "variableNamingConvention", "structured");
-  w_str(w, " numberOfEventIndicators=\"0\">\n  <CoSimulation");
-  w_attr(w, "modelIdentifier", d->model_identifier);
-  w_str(w, " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\""
-           " maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\""
-           " canBeInstantiatedOnlyOncePerProcess=\"false\""
-           " canNotUseMemoryManagementFunctions=\"false\" canGetAndSetFMUstate=\"true\""
-           " canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>\n");
-  write_units(w, inst);
+}
+
+/* LogCategories and DefaultExperiment (identical in 2.0 and 3.0), then <ModelVariables>. */
+static void write_categories_and_experiment(writer *w, const fmu_model_def *d) {
+  int k;
   w_str(w, "  <LogCategories>\n"
            "    <Category name=\"logStatusError\" description=\"Errors (always on)\"/>\n"
            "    <Category name=\"logStatusWarning\" description=\"Warnings (always on)\"/>\n"
@@ -222,22 +220,42 @@ static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
   }
   w_str(w, "  </LogCategories>\n");
   w_str(w, "  <DefaultExperiment startTime=\"0\" stepSize=\"0.001\"/>\n  <ModelVariables>\n");
+}
+
+/* dependencies="..." of an output: value references plus base (1 for FMI 2.0's 1-based
+ * indices, 0 for FMI 3.0's value references); nothing when none were declared. */
+static void write_dependencies(writer *w, const fmu_var *v, unsigned base) {
+  int j;
+  if (v->ndeps < 0) return;
+  w_str(w, " dependencies=\"");
+  for (j = 0; j < v->ndeps; ++j) w_fmt(w, j ? " %u" : "%u", v->deps[j] + base);
+  w_str(w, "\"");
+}
+
+static void write_all(writer *w, const fmu_instance *inst, const char *guid) {
+  const fmu_model_def *d = inst->def;
+  int k;
+  write_root_attrs(w, d, "2.0", "guid", guid);
+  w_str(w, " numberOfEventIndicators=\"0\">\n  <CoSimulation");
+  w_attr(w, "modelIdentifier", d->model_identifier);
+  w_str(w, " canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\""
+           " maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\""
+           " canBeInstantiatedOnlyOncePerProcess=\"false\""
+           " canNotUseMemoryManagementFunctions=\"false\" canGetAndSetFMUstate=\"true\""
+           " canSerializeFMUstate=\"true\" providesDirectionalDerivative=\"false\"/>\n");
+  write_units(w, inst);
+  write_categories_and_experiment(w, d);
   for (k = 0; k < inst->vt.nvars; ++k) write_variable(w, inst, k);
   w_str(w, "  </ModelVariables>\n  <ModelStructure>\n");
   {
     int any = 0;
     for (k = 0; k < inst->vt.nvars; ++k) {
       const fmu_var *v = &inst->vt.vars[k];
-      int j;
       if (v->causality != FMU_OUTPUT) continue;
       if (!any) w_str(w, "    <Outputs>\n");
       any = 1;
       w_fmt(w, "      <Unknown index=\"%d\"", k + 1);
-      if (v->ndeps >= 0) {
-        w_str(w, " dependencies=\"");
-        for (j = 0; j < v->ndeps; ++j) w_fmt(w, j ? " %u" : "%u", v->deps[j] + 1u);
-        w_str(w, "\"");
-      }
+      write_dependencies(w, v, 1u);
       w_str(w, "/>\n");
     }
     if (any) w_str(w, "    </Outputs>\n");
@@ -281,14 +299,7 @@ static void write_variable3(writer *w, const fmu_instance *inst, int vr) {
 static void write_all3(writer *w, const fmu_instance *inst, const char *token) {
   const fmu_model_def *d = inst->def;
   int k;
-  w_str(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription");
-  w_attr(w, "fmiVersion", "3.0");
-  w_attr(w, "modelName", d->model_name);
-  w_attr(w, "instantiationToken", token);
-  w_attr(w, "description", d->description);
-  w_attr(w, "version", d->version);
-  w_attr(w, "generationTool", "dual-arm space robot FMU layer (fmu_mdgen)");
-  w_attr(w, "variableNamingConvention", "structured");
+  write_root_attrs(w, d, "3.0", "instantiationToken", token);
   w_str(w, ">\n  <CoSimulation");
   w_attr(w, "modelIdentifier", d->model_identifier);
   w_str(w, " canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\""
@@ -297,18 +308,7 @@ static void write_all3(writer *w, const fmu_instance *inst, const char *token) {
            " maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\""
            " canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>\n");
   write_units(w, inst);
-  w_str(w, "  <LogCategories>\n"
-           "    <Category name=\"logStatusError\" description=\"Errors (always on)\"/>\n"
-           "    <Category name=\"logStatusWarning\" description=\"Warnings (always on)\"/>\n"
-           "    <Category name=\"logEvents\" description=\"Events: initialization, grasp, phase changes\"/>\n"
-           "    <Category name=\"logCalls\" description=\"Every FMI function call\"/>\n");
-  for (k = 0; k < 4 && d->log_categories_extra[k]; ++k) {
-    w_str(w, "    <Category");
-    w_attr(w, "name", d->log_categories_extra[k]);
-    w_str(w, "/>\n");
-  }
-  w_str(w, "  </LogCategories>\n");
-  w_str(w, "  <DefaultExperiment startTime=\"0\" stepSize=\"0.001\"/>\n  <ModelVariables>\n");
+  write_categories_and_experiment(w, d);
   w_fmt(w, "    <Float64 name=\"time\" valueReference=\"%d\" causality=\"independent\""
            " variability=\"continuous\" description=\"Simulation time\"/>\n",
         inst->vt.nvars);
@@ -316,14 +316,9 @@ static void write_all3(writer *w, const fmu_instance *inst, const char *token) {
   w_str(w, "  </ModelVariables>\n  <ModelStructure>\n");
   for (k = 0; k < inst->vt.nvars; ++k) {
     const fmu_var *v = &inst->vt.vars[k];
-    int j;
     if (v->causality != FMU_OUTPUT) continue;
     w_fmt(w, "    <Output valueReference=\"%d\"", k);
-    if (v->ndeps >= 0) {
-      w_str(w, " dependencies=\"");
-      for (j = 0; j < v->ndeps; ++j) w_fmt(w, j ? " %u" : "%u", v->deps[j]);
-      w_str(w, "\"");
-    }
+    write_dependencies(w, v, 0u);
     w_str(w, "/>\n");
   }
   for (k = 0; k < inst->vt.nvars; ++k) {
@@ -340,38 +335,41 @@ static void guid_from_hash(uint64_t h1, uint64_t h2, char guid[64]) {
            (uint32_t)(h2 >> 48), h2 & UINT64_C(0xffffffffffff));
 }
 
-void fmu_derive_guid(const fmu_instance *inst, char guid[64]) {
+typedef void (*doc_fn)(writer *w, const fmu_instance *inst, const char *id);
+
+/* The identifier of a description: the hash of it written with an empty identifier. */
+static void derive_id(const fmu_instance *inst, doc_fn write_doc, char id[64]) {
   writer w = {NULL, 0, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
-  write_all(&w, inst, "");
-  guid_from_hash(w.h1, w.h2, guid);
+  write_doc(&w, inst, "");
+  guid_from_hash(w.h1, w.h2, id);
+}
+
+static size_t write_doc_with_id(const fmu_instance *inst, doc_fn write_doc, const char *id,
+                                char *buf, size_t size) {
+  char derived[64];
+  writer w = {buf, size, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
+  if (!id) {
+    derive_id(inst, write_doc, derived);
+    id = derived;
+  }
+  write_doc(&w, inst, id);
+  return w.len;
+}
+
+void fmu_derive_guid(const fmu_instance *inst, char guid[64]) {
+  derive_id(inst, write_all, guid);
 }
 
 size_t fmu_write_model_description(const fmu_instance *inst, const char *guid, char *buf,
                                    size_t size) {
-  char derived[64];
-  writer w = {buf, size, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
-  if (!guid) {
-    fmu_derive_guid(inst, derived);
-    guid = derived;
-  }
-  write_all(&w, inst, guid);
-  return w.len;
+  return write_doc_with_id(inst, write_all, guid, buf, size);
 }
 
 void fmu_derive_guid3(const fmu_instance *inst, char token[64]) {
-  writer w = {NULL, 0, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
-  write_all3(&w, inst, "");
-  guid_from_hash(w.h1, w.h2, token);
+  derive_id(inst, write_all3, token);
 }
 
 size_t fmu_write_model_description3(const fmu_instance *inst, const char *token, char *buf,
                                     size_t size) {
-  char derived[64];
-  writer w = {buf, size, 0, UINT64_C(0xcbf29ce484222325), UINT64_C(0x84222325cbf29ce4)};
-  if (!token) {
-    fmu_derive_guid3(inst, derived);
-    token = derived;
-  }
-  write_all3(&w, inst, token);
-  return w.len;
+  return write_doc_with_id(inst, write_all3, token, buf, size);
 }

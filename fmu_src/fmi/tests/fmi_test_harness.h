@@ -1,29 +1,13 @@
-/* fmi_test_harness.h -- shared by the C tests that drive an FMU through its fmi2* functions:
- * a CHECK macro that counts failures, a logger that keeps the last message (formatted with the
- * importer's varargs, as a real importer would), calloc/free callbacks, and a name lookup. */
+/* fmi_test_harness.h -- for the C tests that drive an FMU through its fmi2* functions: the
+ * shared pieces (fmu_test_common.h), a logger that keeps the last message (formatted with the
+ * importer's varargs, as a real importer would) and calloc/free callbacks. */
 #ifndef FMI_TEST_HARNESS_H
 #define FMI_TEST_HARNESS_H
 
 #include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmu.h"
-
-static int failures = 0;
-static char last_msg[2048];
-static int n_errors_logged = 0;
-
-#define CHECK(cond)                                                           \
-  do {                                                                        \
-    if (!(cond)) {                                                            \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      fprintf(stderr, "  last message: %s\n", last_msg);                      \
-      failures++;                                                             \
-    }                                                                         \
-  } while (0)
+#include "fmu_test_common.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
@@ -36,16 +20,5 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 }
 
 static const fmi2CallbackFunctions CB = {logger, calloc, free, NULL, NULL};
-
-/* Value reference of a variable by name (a test failure if there is none). */
-static fmi2ValueReference vr_of(fmi2Component c, const char *name) {
-  const fmu_instance *inst = (const fmu_instance *)c;
-  int k;
-  for (k = 0; k < inst->vt.nvars; ++k)
-    if (strcmp(inst->vt.vars[k].name, name) == 0) return (fmi2ValueReference)k;
-  fprintf(stderr, "no variable %s\n", name);
-  failures++;
-  return 0;
-}
 
 #endif
