@@ -23,6 +23,7 @@ Run directly (python tests/test_core_pinocchio.py) to print the maximum errors p
 
 from __future__ import annotations
 
+import ctypes
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -555,10 +556,14 @@ def test_missing_library_message(monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 
 
 def test_degenerate_model_aba_returns_error() -> None:
-    """A jointed massless leaf makes ABA degenerate: rbd_aba reports -1 (no crash, no NaN)."""
-    model = rbd.Model(
-        xml=robot(LINK.format("base"), '<link name="ghost"/>', joint("j", "base", "ghost"))
-    )
+    """A jointed massless leaf makes ABA degenerate: rbd_aba reports -1 (no crash, no NaN). The
+    URDF reader refuses such a leaf, so it is made by zeroing the inertia of a parsed one."""
+    with pytest.raises(rbd.UrdfError, match="non-positive mass"):
+        rbd.Model(xml=robot(LINK.format("base"), '<link name="ghost"/>',
+                            joint("j", "base", "ghost")))
+    model = rbd.Model(xml=robot(LINK.format("base"), LINK.format("ghost"),
+                                joint("j", "base", "ghost")))
+    model.lib.rbd_model_set_body_inertia(model.buf, 1, ctypes.byref(rbd.RbdInertia()))
     data = rbd.Data(model)
     data.fk(np.zeros(3), [1, 0, 0, 0], [0.2])
     ret, _ = data.aba_status(np.full(7, 0.1), np.ones(7))

@@ -11,6 +11,7 @@
 #include "scenario_defaults.h"
 
 #define CTL_SLIP_WARN 1e-3 /* m */
+#define CTL_SINGULAR_AFTER 0.1 /* s: default of diag.singular_after */
 
 /* ---- small helpers ------------------------------------------------------------------------ */
 
@@ -168,6 +169,19 @@ static const ctl_scalar_output SCALAR_OUTPUTS[] = {
     {"ctrl.started", "1", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_data, started_out),
      "1 when the outputs use the start latched at ctrl.t0 (from the first communication "
      "point on, Initialization Mode included), else 0"},
+    {.name = "ctrl.effort_ratio", .unit = "1", .variability = FMU_CONTINUOUS,
+     .deps_rac = D_TAU_RAC, .deps_to = D_TAU_TO, .offset = offsetof(ctl_data, effort_ratio),
+     .description = "max_i |tau_i| / effort limit_i over the joints with a URDF <limit effort> "
+                    "(0 if none has one): above 1 the command exceeds the joint's effort (a "
+                    "warning is logged once)"},
+    {.name = "ctrl.velocity_ratio", .unit = "1", .variability = FMU_CONTINUOUS,
+     .deps_rac = D(IN_QD), .deps_to = D(IN_QD), .offset = offsetof(ctl_data, velocity_ratio),
+     .description = "max_i |qd_i| / velocity limit_i over the joints with a URDF <limit "
+                    "velocity> (0 if none has one; a warning is logged once above 1)"},
+    {.name = "ctrl.singular_time", .unit = "s", .variability = FMU_CONTINUOUS,
+     .deps_rac = D_JSTAR_RAC, .deps_to = D_JSTAR_TO, .offset = offsetof(ctl_data, singular_time),
+     .description = "How long ctrl.dls_active has been 1 without a break (0 when it is 0); a "
+                    "warning is logged once it reaches diag.singular_after"},
 };
 #define N_SCALAR_OUTPUTS ((int)(sizeof SCALAR_OUTPUTS / sizeof SCALAR_OUTPUTS[0]))
 
@@ -192,6 +206,7 @@ static void set_start_values(ctl_data *d, const ctl_variant *variant) {
   d->dls_eps = dp.eps;
   d->dls_lambda_max = dp.lambda_max;
   d->k_ns = 0.0;
+  d->singular_after = CTL_SINGULAR_AFTER;
   memcpy(d->base_r, scn->base_position, sizeof d->base_r);
   memcpy(d->base_quat, scn->base_quat_wxyz, sizeof d->base_quat);
   if (d->n == SCN_Q_START_N) memcpy(d->q, scn->q_start, sizeof scn->q_start);
@@ -310,6 +325,15 @@ static void add_parameters(fmu_instance *inst, const ctl_variant *variant) {
               d->model_urdf);
 }
 
+/* The parameters of the divergence diagnostics. */
+static void add_diagnostic_parameters(fmu_instance *inst) {
+  ctl_data *d = (ctl_data *)inst->data;
+  fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "s", NULL,
+                   "A task singular (ctrl.dls_active = 1) without a break for this long is "
+                   "logged as a warning, once, with the time and sigma_min(J*)",
+                   &d->singular_after, "diag.singular_after");
+}
+
 /* The outputs, at each communication point from the inputs there, each with the inputs it
  * depends on directly. */
 static void add_outputs(fmu_instance *inst, const char *const *jn, const ctl_inputs *in) {
@@ -372,6 +396,7 @@ int ctl_build(fmu_instance *inst, const char *resource_dir, const ctl_variant *v
   add_inputs(inst, jn, &in);
   add_parameters(inst, variant);
   add_outputs(inst, jn, &in);
+  add_diagnostic_parameters(inst);
   return inst->vt.overflow ? -1 : 0;
 }
 
@@ -508,6 +533,7 @@ static int check_finite_and_gains(fmu_instance *inst) {
       check_finite_param(inst, "dls.eps", &d->dls_eps, 1) ||
       check_finite_param(inst, "dls.lambda_max", &d->dls_lambda_max, 1) ||
       check_finite_param(inst, "nullspace_damping", &d->k_ns, 1) ||
+      check_finite_param(inst, "diag.singular_after", &d->singular_after, 1) ||
       check_finite_param(inst, "target.mass", &d->target_mass, 1) ||
       check_finite_param(inst, "target.size", d->target_size, 3))
     return -1;
@@ -536,9 +562,10 @@ static int check_ranges(fmu_instance *inst) {
             d->dls_lambda_max);
     return -1;
   }
-  if (d->k_ns < 0.0) {
-    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "nullspace_damping (%g) must be >= 0",
-            d->k_ns);
+  if (d->k_ns < 0.0 || d->singular_after < 0.0) {
+    fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
+            "nullspace_damping (%g) and diag.singular_after (%g) must be >= 0", d->k_ns,
+            d->singular_after);
     return -1;
   }
   if (to && d->phase == 2 &&
@@ -575,6 +602,8 @@ fmi2Status ctl_exit_initialization(fmu_instance *inst) {
   d->started = 0;
   d->use_joined = 0;
   d->slip_warned = 0;
+  d->singular_since = -1.0;
+  d->singular_warned = d->effort_warned = d->velocity_warned = 0;
   fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
           "initialised %s: law %s, %d joints, kp %g, kd %g, duration %g s; the start is latched "
           "at the first communication point",
@@ -926,6 +955,69 @@ static void finish_outputs(ctl_data *d, const double *tau, const cl_diag *diag) 
   d->task_residual = diag->task_residual;
 }
 
+/* ---- divergence: limits and singularity ------------------------------------------------------ */
+
+/* max_i |v_i| / limit_i over the joints whose limit (effort: 0, velocity: 1) is stated, and the
+ * joint where it is reached (-1 if none has a limit). */
+static double limit_ratio(const ctl_data *d, const double *v, int velocity, int *joint) {
+  double worst = 0.0;
+  int i;
+  *joint = -1;
+  for (i = 0; i < d->n; ++i) {
+    const rbd_body *b = &d->robot.bodies[i + 1];
+    const double limit = velocity ? b->velocity_limit : b->effort_limit;
+    if (limit > 0.0 && (*joint < 0 || fabs(v[i]) / limit > worst)) {
+      worst = fabs(v[i]) / limit;
+      *joint = i;
+    }
+  }
+  return worst;
+}
+
+/* ctrl.effort_ratio and ctrl.velocity_ratio; a warning the first time either exceeds 1. */
+static void watch_limits(fmu_instance *inst, double t) {
+  ctl_data *d = (ctl_data *)inst->data;
+  int j;
+  d->effort_ratio = limit_ratio(d, d->tau, 0, &j);
+  if (d->effort_ratio > 1.0 && !d->effort_warned) {
+    d->effort_warned = 1;
+    fmu_log(inst, fmi2Warning, FMU_LOG_STATUS_WARNING,
+            "t=%g: tau[%d] = %g (joint '%s') exceeds its URDF effort limit %g by a factor %g "
+            "(|tau| = %g): is the controller diverging, the target out of reach?",
+            t, j + 1, d->tau[j], d->robot.bodies[j + 1].joint_name,
+            d->robot.bodies[j + 1].effort_limit, d->effort_ratio, d->tau_norm);
+  }
+  d->velocity_ratio = limit_ratio(d, d->qd, 1, &j);
+  if (d->velocity_ratio > 1.0 && !d->velocity_warned) {
+    d->velocity_warned = 1;
+    fmu_log(inst, fmi2Warning, FMU_LOG_STATUS_WARNING,
+            "t=%g: qd[%d] = %g (joint '%s') exceeds its URDF velocity limit %g by a factor %g", t,
+            j + 1, d->qd[j], d->robot.bodies[j + 1].joint_name,
+            d->robot.bodies[j + 1].velocity_limit, d->velocity_ratio);
+  }
+}
+
+/* ctrl.singular_time; a warning once the task has stayed singular for diag.singular_after. */
+static void watch_singularity(fmu_instance *inst, double t) {
+  ctl_data *d = (ctl_data *)inst->data;
+  if (d->dls_active == 0.0) {
+    d->singular_since = -1.0;
+    d->singular_time = 0.0;
+    return;
+  }
+  if (d->singular_since < 0.0 || d->singular_since > t) d->singular_since = t;
+  d->singular_time = t - d->singular_since;
+  if (d->singular_time >= d->singular_after && !d->singular_warned) {
+    d->singular_warned = 1;
+    fmu_log(inst, fmi2Warning, FMU_LOG_STATUS_WARNING,
+            "t=%g: the task has been singular for %g s (damped least squares since t=%g: "
+            "sigma_min(J*) = %g < dls.eps = %g, lambda = %g; |tau| = %g N m, residual %g): "
+            "the hands cannot follow their paths; is a target out of reach?",
+            t, d->singular_time, d->singular_since, d->sigma_min, d->dls_eps, d->dls_lambda,
+            d->tau_norm, d->task_residual);
+  }
+}
+
 fmi2Status ctl_evaluate(fmu_instance *inst, const ctl_block *blocks, int nblocks) {
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const double t = inst->time;
@@ -937,6 +1029,8 @@ fmi2Status ctl_evaluate(fmu_instance *inst, const ctl_block *blocks, int nblocks
   s = solve_law(inst, t, stack_blocks(inst, blocks, nblocks), &diag);
   if (s != fmi2OK) return s;
   finish_outputs((ctl_data *)inst->data, rt->tau, &diag);
+  watch_limits(inst, t);
+  watch_singularity(inst, t);
   return fmi2OK;
 }
 
@@ -951,4 +1045,82 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h) {
   d->started = 1;
   log_latch(inst);
   return fmi2OK;
+}
+
+/* ---- restoring a saved state ------------------------------------------------------------------ */
+
+static int finite_all(const double *v, int n) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+/* The controller's robot model: the one of resources/robot.urdf byte for byte while model.urdf
+ * is not in effect, else a consistent model with this FMU's joint count; the phase-II model,
+ * when in use, a consistent model of the same tree. */
+static int models_ok(const ctl_data *d, const ctl_data *built, char *why, size_t size) {
+  char msg[200] = "";
+  if (!memchr(d->robot_urdf, '\0', sizeof d->robot_urdf))
+    return snprintf(why, size, "robot_urdf is not NUL-terminated"), -1;
+  if (d->robot_urdf[0] == '\0' ? memcmp(&d->robot, &built->robot, sizeof d->robot) != 0
+                               : rbd_model_validate(&d->robot, msg, sizeof msg) != 0 ||
+                                     d->robot.ndof != d->n)
+    return snprintf(why, size, "robot: %s", msg[0] ? msg : "not the model this FMU was built with"),
+           -1;
+  if (d->use_joined && (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
+                        !rbd_model_same_structure(&d->joined, &d->robot)))
+    return snprintf(why, size, "joined: %s", msg[0] ? msg : "another tree than the robot's"), -1;
+  return 0;
+}
+
+/* Counts, flags, the hands and the numbers that are not variables. */
+static int fields_ok(const ctl_data *d, char *why, size_t size) {
+  int k;
+  if ((d->use_joined | d->started | d->slip_warned | d->singular_warned | d->effort_warned |
+       d->velocity_warned) & ~1)
+    return snprintf(why, size, "a flag (use_joined %d, started %d, warnings %d %d %d %d) is not 0 or 1",
+                    d->use_joined, d->started, d->slip_warned, d->singular_warned,
+                    d->effort_warned, d->velocity_warned), -1;
+  for (k = 0; k < 2; ++k)
+    if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
+        d->hand_body[k] != d->robot.frames[d->hand_frame[k]].body)
+      return snprintf(why, size, "hand %d: frame %d and body %d are not a link of the robot",
+                      k + 1, d->hand_frame[k], d->hand_body[k]), -1;
+  if (!finite_all(&d->t0, 1) || !finite_all(&d->T, 1) || !finite_all(&d->x0[0][0], 6) ||
+      !finite_all(&d->R0_hand[0][0], 18) || !finite_all(d->R0_base, 9) ||
+      !finite_all(d->tgt_R_in_body, 9) || !finite_all(d->tgt_p_in_body, 3) ||
+      !finite_all(d->grasp2_in_body, 3) || !finite_all(d->e0, 3) || !finite_all(d->edot0, 3) ||
+      !finite_all(&d->singular_since, 1))
+    return snprintf(why, size, "a latched quantity (t0, T, x0, R0, the target's pose, e0) is "
+                    "not finite"), -1;
+  return 0;
+}
+
+/* After ExitInitializationMode: what apply_parameters checked still holds. */
+static int initialised_ok(const ctl_data *d, char *why, size_t size) {
+  const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
+  if (to ? d->phase != 1 && d->phase != 2 : d->phase != 0)
+    return snprintf(why, size, "phase = %d is not a phase of this controller", d->phase), -1;
+  if (d->hand_body[0] == 0 || d->hand_body[1] == 0)
+    return snprintf(why, size, "a hand is on the base"), -1;
+  if (!(d->T > 0.0) || d->kp < 0.0 || d->kd < 0.0 || d->dls_eps < 0.0 ||
+      d->dls_lambda_max < 0.0 || d->k_ns < 0.0 || d->singular_after < 0.0)
+    return snprintf(why, size, "a parameter is out of range (T %g, kp %g, kd %g, dls.eps %g, "
+                    "dls.lambda_max %g, nullspace_damping %g, diag.singular_after %g)",
+                    d->T, d->kp, d->kd, d->dls_eps, d->dls_lambda_max, d->k_ns,
+                    d->singular_after), -1;
+  return 0;
+}
+
+int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
+                       size_t size) {
+  const ctl_data *d = (const ctl_data *)data;
+  const ctl_data *built = (const ctl_data *)inst->data_at_start;
+  if (d->n != built->n || d->law != built->law)
+    return snprintf(why, size, "n = %d, law = %d: not the %d joints and law %d of this FMU",
+                    d->n, d->law, built->n, built->law), -1;
+  if (models_ok(d, built, why, size) != 0 || fields_ok(d, why, size) != 0) return -1;
+  if ((mode & FMU_INITIALISED_STATES) && initialised_ok(d, why, size) != 0) return -1;
+  return 0;
 }

@@ -82,6 +82,7 @@ typedef struct {
   char model_urdf[FMU_STRING_LEN];
   double target_mass, target_size[3];
   double dls_eps, dls_lambda_max, k_ns;
+  double singular_after;  /* diag.singular_after: warn once the task stays singular this long */
   /* ---- inputs (names and units of the plant's outputs) ---- */
   double base_r[3], base_quat[4], base_v[3], base_w[3];
   double q[CTL_MAX_DOF], qd[CTL_MAX_DOF];
@@ -97,6 +98,9 @@ typedef struct {
   double grasp2_in_body[3];                  /* phase II: arm 2's grasp point on that body */
   double e0[3], edot0[3];                    /* phase II: e and e_dot at the start */
   int slip_warned;                           /* phase II: target-slip warning given */
+  /* ---- divergence diagnostics: once-per-run warnings (reset at ExitInitializationMode) ---- */
+  double singular_since;  /* time since which damped least squares is active, -1: it is not */
+  int singular_warned, effort_warned, velocity_warned;
   /* ---- outputs ---- */
   double tau[CTL_MAX_DOF];
   double hand_r_d[2][3], hand_r[2][3];
@@ -106,6 +110,9 @@ typedef struct {
   double tau_norm, sigma_min, dls_active, dls_lambda, null_rate, task_residual;
   double target_slip;  /* phase II: |target.r - target centre predicted on hand 1's body| */
   double phase_out, duration_out, t0_out, started_out;
+  double effort_ratio;    /* max_i |tau_i| / effort limit_i over the joints with a URDF limit */
+  double velocity_ratio;  /* max_i |qd_i| / velocity limit_i */
+  double singular_time;   /* how long damped least squares has been active without a break */
 } ctl_data;
 
 /* Non-copyable scratch (no state between steps): created at instantiation. */
@@ -146,6 +153,11 @@ fmi2Status ctl_exit_initialization(fmu_instance *inst);
 /* The step over [t, t + h): the controller's time only; the first step commits the latch from
  * the current inputs (through the model's update_outputs, so a failure there fails the step). */
 fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
+/* A state to be restored (fmu_model_def.validate_state): the counts, the robot models, the hand
+ * frames and bodies, the flags and every number that is not a variable consistent with this
+ * FMU; once initialised the parameters in their ranges. */
+int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
+                       size_t size);
 
 /* The fmu_model_def of a controller FMU: the names from its config.h, its variable-table
  * capacity, its build and update_outputs; the data, runtime, initialisation and step are the
@@ -153,7 +165,7 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
 #define CTL_MODEL_DEF(identifier, name, description, version, max_vars, build, update_outputs)  \
   {(identifier), (name), (description), (version), {NULL, NULL, NULL, NULL}, sizeof(ctl_data), \
    (max_vars), (build), ctl_runtime_create, ctl_runtime_free, ctl_exit_initialization,        \
-   ctl_do_step, (update_outputs), NULL}
+   ctl_do_step, (update_outputs), NULL, ctl_validate_state}
 
 /* ---- the outputs ---- */
 /* The outputs at the communication point inst->time from the current inputs (the model's
@@ -162,7 +174,10 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
  * the start latched if no step has committed it yet, the robot quantities computed with the
  * controller's model for every task block the current law and phase need, the given blocks
  * stacked (3 rows each), the law solved (d->law: eq. 25, which needs a square J*, or eqs. 26-32)
- * with the dls.* and nullspace_damping parameters, and tau and the diagnostics written. */
+ * with the dls.* and nullspace_damping parameters, and tau and the diagnostics written; a torque
+ * or rate beyond the robot's URDF limits, and a task singular (damped least squares active) for
+ * diag.singular_after seconds, are logged as warnings once per run, with the time and the
+ * quantity. */
 fmi2Status ctl_evaluate(fmu_instance *inst, const ctl_block *blocks, int nblocks);
 
 #ifdef __cplusplus

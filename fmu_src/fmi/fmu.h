@@ -18,6 +18,8 @@
  * Model data is plain data (no pointers into itself), so FMU state get/set/serialise is a copy.
  * Anything that cannot be copied (solver memory) lives in the model's "runtime", created and
  * freed by callbacks; a model must be able to continue from any copied state with a fresh runtime.
+ * A state to be restored is validated before it is copied in: the layer checks its header (clock,
+ * mode, experiment) and the variables, the model's validate_state the rest.
  */
 #ifndef FMU_H
 #define FMU_H
@@ -96,6 +98,17 @@ typedef struct {
   fmi2Status (*update_outputs)(struct fmu_instance *inst);
   /* Called after a set-FMU-state/deserialise replaced inst->data. Optional. */
   void (*state_restored)(struct fmu_instance *inst);
+  /* Check a candidate for inst->data -- a state being restored (SetFMUstate, DeSerializeFMUstate),
+   * not yet copied in -- before anything of it is used: every count, index and flag the model
+   * follows, and every number that is not in the variable table, against the instance's model as
+   * built (inst->data_at_start). mode is the fmu_state the instance will be in (parameters are
+   * checked at ExitInitializationMode, so their ranges hold only after it). The layer has
+   * already checked the header and the table's variables (Reals finite, Booleans 0 or 1, Strings
+   * NUL-terminated). Return 0, or non-zero with the field and the problem in why[size], e.g.
+   * "n = -1, not the 15 joints of this FMU". Optional for a model whose data holds nothing but
+   * variables. */
+  int (*validate_state)(const struct fmu_instance *inst, const void *data, int mode, char *why,
+                        size_t size);
 } fmu_model_def;
 
 typedef enum {
@@ -108,6 +121,11 @@ typedef enum {
   FMU_STATE_ERROR = 1 << 6,
   FMU_STATE_FATAL = 1 << 7
 } fmu_state;
+/* The states only a successful ExitInitializationMode leads to: the parameters have been checked
+ * and the model's state derived from them (validate_state's mode). */
+#define FMU_INITIALISED_STATES                                                                \
+  (FMU_STATE_STEP_COMPLETE | FMU_STATE_STEP_FAILED | FMU_STATE_STEP_CANCELED |               \
+   FMU_STATE_TERMINATED)
 
 #define FMU_LOG_STATUS_ERROR (1u << 0)
 #define FMU_LOG_STATUS_WARNING (1u << 1)

@@ -125,7 +125,8 @@ fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
     return NULL;
   }
   strcpy(inst->resource_dir, resource_dir);
-  if (def->build(inst, inst->resource_dir) != 0 || inst->vt.overflow) {
+  if (def->build(inst, inst->resource_dir) != 0 || inst->vt.overflow ||
+      fmu_core_check_names(inst) != 0) {
     fmu_error(inst, NULL, "the model could not be built from %s", inst->resource_dir);
     fmu_core_instance_free(inst);
     return NULL;
@@ -190,12 +191,14 @@ fmi2Status fmu_core_set_debug_logging(fmu_instance *inst, int logging_on, size_t
   return fmi2OK;
 }
 
+int fmu_core_tolerance_ok(double tolerance) { return isfinite(tolerance) && tolerance > 0.0; }
+
 fmi2Status fmu_core_setup_experiment(fmu_instance *inst, int tolerance_defined, double tolerance,
                                      double start_time, int stop_time_defined, double stop_time,
                                      const char *fname) {
   if (!isfinite(start_time) ||
       (stop_time_defined && !(isfinite(stop_time) && stop_time >= start_time)) ||
-      (tolerance_defined && !(isfinite(tolerance) && tolerance > 0)))
+      (tolerance_defined && !fmu_core_tolerance_ok(tolerance)))
     return fmu_error(inst, fname,
                      "invalid arguments (startTime %g, stopTime %g defined %d, "
                      "tolerance %g defined %d)",
@@ -386,14 +389,17 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
 
 /* ---- FMU state ----------------------------------------------------------------------------- */
 
-#define STATE_MAGIC UINT64_C(0x31554d46524b5344) /* "DSKRFMU1" */
+#define STATE_MAGIC UINT64_C(0x32554d46524b5344) /* "DSKRFMU2" */
 
+/* The instance's clock, mode and experiment: every setting that is not in the model's data (the
+ * debug-logging settings are the importer's, not the simulation's, and stay as they are). An
+ * undefined stop time or tolerance is saved as 0. */
 typedef struct {
   uint64_t magic;
   char guid[64];
   uint64_t data_size;
-  double time, start_time, stop_time;
-  int32_t fsm_state, stop_time_defined;
+  double time, start_time, stop_time, tolerance;
+  int32_t fsm_state, stop_time_defined, tolerance_defined, reserved;
 } state_header;
 
 typedef struct {
@@ -402,6 +408,9 @@ typedef struct {
 } fmu_saved_state;
 
 static unsigned char *saved_data(fmu_saved_state *s) { return (unsigned char *)(s + 1); }
+static const unsigned char *saved_data_c(const fmu_saved_state *s) {
+  return (const unsigned char *)(s + 1);
+}
 
 static size_t saved_size(const fmu_instance *inst) {
   return sizeof(fmu_saved_state) + inst->def->data_size;
@@ -417,37 +426,122 @@ fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fnam
     s = (fmu_saved_state *)fmu_calloc(inst, 1, saved_size(inst));
     if (!s) return fmu_error(inst, fname, "out of memory");
   }
+  memset(&s->h, 0, sizeof s->h);
   s->h.magic = STATE_MAGIC;
   memcpy(s->h.guid, inst->guid, sizeof s->h.guid);
   s->h.data_size = inst->def->data_size;
   s->h.time = inst->time;
   s->h.start_time = inst->start_time;
-  s->h.stop_time = inst->stop_time;
+  s->h.stop_time = inst->stop_time_defined ? inst->stop_time : 0.0;
+  s->h.tolerance = inst->tolerance_defined ? inst->tolerance : 0.0;
   s->h.fsm_state = (int32_t)inst->state;
   s->h.stop_time_defined = inst->stop_time_defined;
+  s->h.tolerance_defined = inst->tolerance_defined;
   memcpy(saved_data(s), inst->data, inst->def->data_size);
   *state = s;
   return fmi2OK;
 }
 
+/* The identity of a saved state: this FMU's magic, size and GUID. */
+static int same_fmu(const fmu_instance *inst, const state_header *h) {
+  return h->magic == STATE_MAGIC && h->data_size == inst->def->data_size &&
+         memcmp(h->guid, inst->guid, sizeof h->guid) == 0;
+}
+
 static int valid_state(fmu_instance *inst, const fmu_saved_state *s, const char *fname) {
-  if (!s || s->h.magic != STATE_MAGIC || s->h.data_size != inst->def->data_size ||
-      memcmp(s->h.guid, inst->guid, sizeof s->h.guid) != 0 ||
-      !(s->h.fsm_state & FMU_ALL_STATES) || (s->h.fsm_state & (s->h.fsm_state - 1))) {
+  if (!s || !same_fmu(inst, &s->h)) {
     fmu_error(inst, fname, "not a state of this FMU (wrong model, build or corrupted)");
     return 0;
   }
   return 1;
 }
 
+static int flag01(int32_t v) { return v == 0 || v == 1; }
+
+/* The header's clock, mode and experiment (the identity is checked by the caller). Returns 0, or
+ * -1 with the field in why. */
+static int check_header(const state_header *h, char *why, size_t n) {
+  const unsigned mode = (unsigned)h->fsm_state;
+  const double tol = 1e-9 * (fabs(h->time) > 1.0 ? fabs(h->time) : 1.0);
+  if (h->fsm_state <= 0 || !(mode & FMU_ALL_STATES) || (mode & (mode - 1)))
+    snprintf(why, n, "mode %ld is not one FMI state", (long)h->fsm_state);
+  else if (!isfinite(h->start_time) || !isfinite(h->time) || h->time < h->start_time)
+    snprintf(why, n, "time %g is not finite or before the start time %g", h->time, h->start_time);
+  else if (!flag01(h->stop_time_defined) || !flag01(h->tolerance_defined) || h->reserved != 0)
+    snprintf(why, n, "flags stopTimeDefined %ld, toleranceDefined %ld are not 0 or 1 (or the "
+             "reserved field %ld is not 0)",
+             (long)h->stop_time_defined, (long)h->tolerance_defined, (long)h->reserved);
+  else if (!isfinite(h->stop_time) ||
+           (h->stop_time_defined && !(h->stop_time >= h->start_time && h->time <= h->stop_time + tol)))
+    snprintf(why, n, "stop time %g is not finite or not after the start %g and the time %g",
+             h->stop_time, h->start_time, h->time);
+  else if (!isfinite(h->tolerance) || (h->tolerance_defined && !fmu_core_tolerance_ok(h->tolerance)))
+    snprintf(why, n, "tolerance %g is not finite or out of range", h->tolerance);
+  else
+    return 0;
+  return -1;
+}
+
+/* The variables of the table in a candidate data block: Reals finite, Booleans 0 or 1, Strings
+ * NUL-terminated within their capacity. */
+static int check_variables(const fmu_instance *inst, const unsigned char *data, char *why,
+                           size_t n) {
+  int k;
+  for (k = 0; k < inst->vt.nvars; ++k) {
+    const fmu_var *v = &inst->vt.vars[k];
+    const unsigned char *p = data + v->offset;
+    double x;
+    int b;
+    switch (v->type) {
+      case FMU_REAL:
+        memcpy(&x, p, sizeof x);
+        if (isfinite(x)) continue;
+        snprintf(why, n, "variable '%s' is not finite (%g)", v->name, x);
+        return -1;
+      case FMU_BOOLEAN:
+        memcpy(&b, p, sizeof b);
+        if (b == 0 || b == 1) continue;
+        snprintf(why, n, "Boolean variable '%s' is %d, not 0 or 1", v->name, b);
+        return -1;
+      case FMU_STRING:
+        if (memchr(p, '\0', FMU_STRING_LEN)) continue;
+        snprintf(why, n, "String variable '%s' is not NUL-terminated", v->name);
+        return -1;
+      default: /* Integer: any value is representable; the model checks its ranges */
+        continue;
+    }
+  }
+  return 0;
+}
+
+/* The whole candidate: identity, header, variables, the model's own check. Returns 1, or 0 after
+ * logging which field is wrong (nothing of the instance was changed). */
+static int valid_candidate(fmu_instance *inst, const fmu_saved_state *s, const char *fname) {
+  char why[512];
+  int bad;
+  if (!valid_state(inst, s, fname)) return 0;
+  why[0] = '\0';
+  bad = check_header(&s->h, why, sizeof why) != 0 ||
+        check_variables(inst, saved_data_c(s), why, sizeof why) != 0;
+  if (!bad && inst->def->validate_state &&
+      inst->def->validate_state(inst, saved_data_c(s), s->h.fsm_state, why, sizeof why) != 0)
+    bad = 1;
+  if (!bad) return 1;
+  fmu_error(inst, fname, "inconsistent FMU state rejected (%s); nothing was changed",
+            why[0] ? why : "model check failed");
+  return 0;
+}
+
 fmi2Status fmu_core_set_state(fmu_instance *inst, void *state, const char *fname) {
   fmu_saved_state *s = (fmu_saved_state *)state;
-  if (!valid_state(inst, s, fname)) return fmi2Error;
+  if (!valid_candidate(inst, s, fname)) return fmi2Error;
   memcpy(inst->data, saved_data(s), inst->def->data_size);
   inst->time = s->h.time;
   inst->start_time = s->h.start_time;
   inst->stop_time = s->h.stop_time;
   inst->stop_time_defined = s->h.stop_time_defined;
+  inst->tolerance = s->h.tolerance;
+  inst->tolerance_defined = s->h.tolerance_defined;
   inst->state = (fmu_state)s->h.fsm_state;
   inst->outputs_dirty = 1;
   if (inst->def->state_restored) inst->def->state_restored(inst);
@@ -478,18 +572,21 @@ fmi2Status fmu_core_serialize_state(fmu_instance *inst, void *state, unsigned ch
   return fmi2OK;
 }
 
+/* The bytes become a new state only when they are a consistent state of this instance (the same
+ * checks as SetFMUstate, which repeats them: the importer may change a state in between). */
 fmi2Status fmu_core_deserialize_state(fmu_instance *inst, const unsigned char bytes[], size_t size,
                                       void **state, const char *fname) {
   size_t need = saved_size(inst);
   fmu_saved_state *s;
-  state_header h;
   if (!bytes || !state || size != need)
     return fmu_error(inst, fname, "expected %zu bytes, got %zu", need, size);
-  memcpy(&h, bytes, sizeof h);
-  if (!valid_state(inst, (const fmu_saved_state *)(const void *)&h, fname)) return fmi2Error;
   s = (fmu_saved_state *)fmu_calloc(inst, 1, need);
   if (!s) return fmu_error(inst, fname, "out of memory");
   memcpy(s, bytes, need);
+  if (!valid_candidate(inst, s, fname)) {
+    fmu_free(inst, s);
+    return fmi2Error;
+  }
   /* *FMUstate is an output only (FMI 2.0, 2.1.8; FMI 3.0 the same): its old value is not ours. */
   *state = s;
   return fmi2OK;

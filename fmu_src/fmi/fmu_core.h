@@ -53,6 +53,9 @@ int fmu_core_dir_path(const char *dir, char *out, size_t size);
 fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
                                     const char *resource_dir, int logging_on);
 void fmu_core_instance_free(fmu_instance *inst);
+/* The built variable names (names.c): each follows the structured naming convention and is
+ * unique. Returns 0, or -1 after logging the offending name(s). */
+int fmu_core_check_names(fmu_instance *inst);
 /* fmiXInstantiate's end: the identifier the importer read from modelDescription.xml (what:
  * "GUID" or "instantiationToken") must be the one derived from the built model, else the
  * instance is freed (logged, NULL); on success the instantiation is logged. */
@@ -65,6 +68,8 @@ void fmu_core_free_logged(void *c, const char *fname);
 
 fmi2Status fmu_core_set_debug_logging(fmu_instance *inst, int logging_on, size_t n,
                                       const char *const categories[], const char *fname);
+/* Whether a tolerance may be the experiment's (setup, and a restored FMU state). */
+int fmu_core_tolerance_ok(double tolerance);
 /* Check and store the experiment (fmi2SetupExperiment; the arguments of fmi3EnterInitializationMode). */
 fmi2Status fmu_core_setup_experiment(fmu_instance *inst, int tolerance_defined, double tolerance,
                                      double start_time, int stop_time_defined, double stop_time,
@@ -84,7 +89,10 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
                                const void *value, fmu_type type, size_t elem, long time_vr,
                                const char *fname);
 
-/* FMU state (a copy of the plain data and the instance's clock and mode). */
+/* FMU state: a copy of the plain data and the instance's clock, mode and experiment (start and
+ * stop time, tolerance). Set and deserialise validate the candidate first -- identity, header,
+ * the table's variables, the model's validate_state -- and reject an inconsistent one with
+ * fmi2Error and a message naming the field, the instance unchanged. */
 fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fname);
 fmi2Status fmu_core_set_state(fmu_instance *inst, void *state, const char *fname);
 fmi2Status fmu_core_free_state(fmu_instance *inst, void **state);

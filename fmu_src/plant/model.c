@@ -850,6 +850,78 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
   return fmi2OK;
 }
 
+/* ---- restoring a saved state ----------------------------------------------------------------- */
+
+static int all_finite(const double *v, int n) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+/* The numbers of the state that are not variables (the layer checks those): finite. */
+static const char *state_numbers_problem(const plant_data *d) {
+  if (!all_finite(d->x, d->nx)) return "x (the integrated state) is not finite";
+  if (!all_finite(d->tgt_R_in_body, 9) || !all_finite(d->tgt_p_in_body, 3))
+    return "the target's pose on hand 1's body is not finite";
+  if (!all_finite(&d->grasp_local[0][0], 6)) return "grasp_local is not finite";
+  if (!all_finite(d->P_ref, 3) || !all_finite(d->L_ref, 3) || !all_finite(d->Lt_ref, 3))
+    return "the reference momentum is not finite";
+  if (!all_finite(&d->target_inertia.mass, 1) || !all_finite(d->target_inertia.com, 3) ||
+      !all_finite(d->target_inertia.I, 9))
+    return "target_inertia is not finite";
+  return NULL;
+}
+
+static double norm4(const double q[4]) {
+  return sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+}
+
+/* After ExitInitializationMode: the parameters in range, the target a rigid body, unit
+ * quaternions. */
+static const char *initialised_problem(const plant_data *d) {
+  double ev[3];
+  const double qb = norm4(d->x + IX_Q0), qt = norm4(d->x + IX_T(d->n) + 3);
+  if (!(d->rtol > 0.0 && d->atol > 0.0 && d->max_step >= 0.0))
+    return "solver.rtol, solver.atol or solver.maxStep out of range";
+  if (!(d->target_mass > 0.0) || rbd_inertia_physical(&d->target_inertia, ev) != RBD_INERTIA_OK)
+    return "the target's mass or inertia is not that of a rigid body";
+  if (!(fabs(qb - 1.0) < 1e-6) || !(fabs(qt - 1.0) < 1e-6))
+    return "the base or target quaternion in x is not a unit quaternion";
+  return NULL;
+}
+
+/* A candidate state (fmu_model_def.validate_state): the counts and the robot are this FMU's
+ * (the robot never changes after build: byte for byte that of resources/robot.urdf), the joined
+ * model a consistent model of the same tree, the hand frames and bodies in range and consistent,
+ * the flags 0 or 1, the numbers finite, and once initialised the parameters in range. */
+static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
+                          size_t size) {
+  const plant_data *d = (const plant_data *)data;
+  const plant_data *built = (const plant_data *)inst->data_at_start;
+  const char *problem;
+  char msg[200] = "";
+  int k;
+  if (d->n != built->n || d->nx != built->nx)
+    return snprintf(why, size, "n = %d, nx = %d: not the %d joints and %d states of this FMU",
+                    d->n, d->nx, built->n, built->nx), -1;
+  if (memcmp(&d->robot, &built->robot, sizeof d->robot) != 0)
+    return snprintf(why, size, "robot: not the model of this FMU's resources/robot.urdf"), -1;
+  if (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
+      !rbd_model_same_structure(&d->joined, &d->robot))
+    return snprintf(why, size, "joined: %s", msg[0] ? msg : "another tree than the robot's"), -1;
+  if (d->captured != 0 && d->captured != 1)
+    return snprintf(why, size, "captured = %d, not 0 or 1", d->captured), -1;
+  for (k = 0; k < 2; ++k)
+    if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
+        d->hand_body[k] != d->robot.frames[d->hand_frame[k]].body)
+      return snprintf(why, size, "hand %d: frame %d and body %d are not a link of the robot",
+                      k + 1, d->hand_frame[k], d->hand_body[k]), -1;
+  problem = state_numbers_problem(d);
+  if (!problem && (mode & FMU_INITIALISED_STATES)) problem = initialised_problem(d);
+  if (problem) return snprintf(why, size, "%s", problem), -1;
+  return 0;
+}
 
 const fmu_model_def FMU_MODEL = {
     PLANT_MODEL_IDENTIFIER,
@@ -866,4 +938,5 @@ const fmu_model_def FMU_MODEL = {
     do_step,
     update_outputs,
     NULL,
+    validate_state,
 };

@@ -432,18 +432,29 @@ static void test_inertia_helpers(void) {
   CHECK_CLOSE(s.I[8], 10.0 + 24.0, 1e-13);
 }
 
+/* A massless jointed leaf: the URDF reader refuses it; made by hand (zeroing the inertia of a
+ * parsed model), ABA reports it instead of dividing by zero. */
 static void test_degenerate(void) {
   const char *xml =
       "<robot name='d'><link name='base'><inertial><mass value='10'/><inertia ixx='1' ixy='0' ixz='0' iyy='1' "
       "iyz='0' izz='1'/></inertial></link>"
       "<joint name='j' type='revolute'><parent link='base'/><child link='ghost'/><axis xyz='0 0 1'/></joint>"
-      "<link name='ghost'/></robot>";
-  char err[256];
+      "<link name='ghost'%s</robot>";
+  const char *leaf = "><inertial><mass value='1'/><inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' "
+                     "izz='1'/></inertial></link>";
+  char err[256], doc[1024];
   double u[7] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7}, Q[7] = {0, 0, 0, 0, 0, 0, 1}, udot[7];
   const double r0[3] = {0, 0, 0}, q0[4] = {1, 0, 0, 0}, phi[1] = {0.3};
-  int ret = rbd_model_parse_urdf(&g_tmp, xml, err, sizeof err);
-  CHECK_MSG(ret == 0, "a massless jointed leaf parses: %s", err);
+  int ret;
+  snprintf(doc, sizeof doc, xml, "/>");
+  ret = rbd_model_parse_urdf(&g_tmp, doc, err, sizeof err);
+  CHECK_MSG(ret == RBD_ERR_URDF && strstr(err, "'ghost'") && strstr(err, "non-positive mass"),
+            "a massless jointed leaf is refused: %s", err);
+  snprintf(doc, sizeof doc, xml, leaf);
+  ret = rbd_model_parse_urdf(&g_tmp, doc, err, sizeof err);
+  CHECK_MSG(ret == 0, "with a mass it parses: %s", err);
   if (ret) return;
+  memset(&g_tmp.bodies[1].inertia, 0, sizeof g_tmp.bodies[1].inertia);
   rbd_fk(&g_tmp, &g_d, r0, q0, phi);
   CHECK_EQ_INT(rbd_aba(&g_tmp, &g_d, u, Q, udot), -1); /* ABA reports the degenerate leaf */
 }
