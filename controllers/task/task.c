@@ -390,6 +390,7 @@ int ctl_build(fmu_instance *inst, const char *resource_dir, const ctl_variant *v
     return -1;
   }
   d->n = d->robot.ndof;
+  d->joined = d->robot; /* scratch until phase II or model.urdf: a consistent model meanwhile */
   d->law = (int)variant->law;
   for (i = 0; i < d->n; ++i) jn[i] = d->robot.bodies[i + 1].joint_name;
   set_start_values(d, variant);
@@ -1049,51 +1050,47 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h) {
 
 /* ---- restoring a saved state ------------------------------------------------------------------ */
 
-static int finite_all(const double *v, int n) {
-  int i;
-  for (i = 0; i < n; ++i)
-    if (!isfinite(v[i])) return 0;
-  return 1;
-}
+/* What a restored state holds beyond the variables (the layer checks the generic kinds). */
+#define CTL_FIELD(f, kind) FMU_STATE_FIELD(ctl_data, f, kind)
+const fmu_state_field ctl_state_fields[] = {
+    CTL_FIELD(robot, FMU_FIELD_MODEL),         CTL_FIELD(joined, FMU_FIELD_MODEL),
+    CTL_FIELD(n, FMU_FIELD_FIXED),             CTL_FIELD(law, FMU_FIELD_FIXED),
+    CTL_FIELD(use_joined, FMU_FIELD_FLAGS),    CTL_FIELD(hand_frame, FMU_FIELD_INDEX),
+    CTL_FIELD(hand_body, FMU_FIELD_INDEX),     CTL_FIELD(robot_urdf, FMU_FIELD_STRING),
+    CTL_FIELD(started, FMU_FIELD_FLAGS),       CTL_FIELD(t0, FMU_FIELD_DOUBLES),
+    CTL_FIELD(T, FMU_FIELD_DOUBLES),           CTL_FIELD(x0, FMU_FIELD_DOUBLES),
+    CTL_FIELD(R0_hand, FMU_FIELD_DOUBLES),     CTL_FIELD(R0_base, FMU_FIELD_DOUBLES),
+    CTL_FIELD(tgt_R_in_body, FMU_FIELD_DOUBLES), CTL_FIELD(tgt_p_in_body, FMU_FIELD_DOUBLES),
+    CTL_FIELD(grasp2_in_body, FMU_FIELD_DOUBLES), CTL_FIELD(e0, FMU_FIELD_DOUBLES),
+    CTL_FIELD(edot0, FMU_FIELD_DOUBLES),       CTL_FIELD(slip_warned, FMU_FIELD_FLAGS),
+    CTL_FIELD(singular_since, FMU_FIELD_DOUBLES), CTL_FIELD(singular_warned, FMU_FIELD_FLAGS),
+    CTL_FIELD(effort_warned, FMU_FIELD_FLAGS), CTL_FIELD(velocity_warned, FMU_FIELD_FLAGS),
+    {NULL, 0, 0, FMU_FIELD_DOUBLES}};
 
 /* The controller's robot model: the one of resources/robot.urdf byte for byte while model.urdf
- * is not in effect, else a consistent model with this FMU's joint count; the phase-II model,
- * when in use, a consistent model of the same tree. */
+ * is not in effect, else a consistent model with this FMU's joint count; the scratch / phase-II
+ * model consistent, and of the same tree while in use. */
 static int models_ok(const ctl_data *d, const ctl_data *built, char *why, size_t size) {
   char msg[200] = "";
-  if (!memchr(d->robot_urdf, '\0', sizeof d->robot_urdf))
-    return snprintf(why, size, "robot_urdf is not NUL-terminated"), -1;
   if (d->robot_urdf[0] == '\0' ? memcmp(&d->robot, &built->robot, sizeof d->robot) != 0
                                : rbd_model_validate(&d->robot, msg, sizeof msg) != 0 ||
                                      d->robot.ndof != d->n)
     return snprintf(why, size, "robot: %s", msg[0] ? msg : "not the model this FMU was built with"),
            -1;
-  if (d->use_joined && (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
-                        !rbd_model_same_structure(&d->joined, &d->robot)))
+  if (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
+      (d->use_joined && !rbd_model_same_structure(&d->joined, &d->robot)))
     return snprintf(why, size, "joined: %s", msg[0] ? msg : "another tree than the robot's"), -1;
   return 0;
 }
 
-/* Counts, flags, the hands and the numbers that are not variables. */
-static int fields_ok(const ctl_data *d, char *why, size_t size) {
+/* The hands: frames of the robot and the bodies they are on. */
+static int hands_ok(const ctl_data *d, char *why, size_t size) {
   int k;
-  if ((d->use_joined | d->started | d->slip_warned | d->singular_warned | d->effort_warned |
-       d->velocity_warned) & ~1)
-    return snprintf(why, size, "a flag (use_joined %d, started %d, warnings %d %d %d %d) is not 0 or 1",
-                    d->use_joined, d->started, d->slip_warned, d->singular_warned,
-                    d->effort_warned, d->velocity_warned), -1;
   for (k = 0; k < 2; ++k)
     if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
         d->hand_body[k] != d->robot.frames[d->hand_frame[k]].body)
       return snprintf(why, size, "hand %d: frame %d and body %d are not a link of the robot",
                       k + 1, d->hand_frame[k], d->hand_body[k]), -1;
-  if (!finite_all(&d->t0, 1) || !finite_all(&d->T, 1) || !finite_all(&d->x0[0][0], 6) ||
-      !finite_all(&d->R0_hand[0][0], 18) || !finite_all(d->R0_base, 9) ||
-      !finite_all(d->tgt_R_in_body, 9) || !finite_all(d->tgt_p_in_body, 3) ||
-      !finite_all(d->grasp2_in_body, 3) || !finite_all(d->e0, 3) || !finite_all(d->edot0, 3) ||
-      !finite_all(&d->singular_since, 1))
-    return snprintf(why, size, "a latched quantity (t0, T, x0, R0, the target's pose, e0) is "
-                    "not finite"), -1;
   return 0;
 }
 
@@ -1117,10 +1114,7 @@ int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, cha
                        size_t size) {
   const ctl_data *d = (const ctl_data *)data;
   const ctl_data *built = (const ctl_data *)inst->data_at_start;
-  if (d->n != built->n || d->law != built->law)
-    return snprintf(why, size, "n = %d, law = %d: not the %d joints and law %d of this FMU",
-                    d->n, d->law, built->n, built->law), -1;
-  if (models_ok(d, built, why, size) != 0 || fields_ok(d, why, size) != 0) return -1;
+  if (models_ok(d, built, why, size) != 0 || hands_ok(d, why, size) != 0) return -1;
   if ((mode & FMU_INITIALISED_STATES) && initialised_ok(d, why, size) != 0) return -1;
   return 0;
 }

@@ -158,6 +158,8 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
  * FMU; once initialised the parameters in their ranges. */
 int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                        size_t size);
+/* The fields of ctl_data that are not variables (fmu_model_def.state_fields). */
+extern const fmu_state_field ctl_state_fields[];
 
 /* The fmu_model_def of a controller FMU: the names from its config.h, its variable-table
  * capacity, its build and update_outputs; the data, runtime, initialisation and step are the
@@ -165,7 +167,7 @@ int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, cha
 #define CTL_MODEL_DEF(identifier, name, description, version, max_vars, build, update_outputs)  \
   {(identifier), (name), (description), (version), {NULL, NULL, NULL, NULL}, sizeof(ctl_data), \
    (max_vars), (build), ctl_runtime_create, ctl_runtime_free, ctl_exit_initialization,        \
-   ctl_do_step, (update_outputs), NULL, ctl_validate_state}
+   ctl_do_step, (update_outputs), NULL, ctl_validate_state, ctl_state_fields}
 
 /* ---- the outputs ---- */
 /* The outputs at the communication point inst->time from the current inputs (the model's

@@ -16,6 +16,19 @@ foreach(ctl rac torque_optimal)
     DEFINITIONS ${defs}
     ARGS ${res}/)
 
+  add_c_test(test_limits_${ctl} NAME fmi_${ctl}_controller_limits
+    SOURCES test_controller_limits.c $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
+    INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
+    LIBRARIES task control_law rbd_core SUNDIALS::generic_static
+    DEFINITIONS ${defs}
+    ARGS ${res}/)
+  add_c_test(test_state_fuzz_${ctl} NAME fmi_${ctl}_controller_state_fuzz
+    SOURCES test_state_fuzz_controller.c $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
+    INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
+    LIBRARIES task control_law rbd_core SUNDIALS::generic_static
+    DEFINITIONS ${defs}
+    ARGS ${res}/)
+
   add_executable(bench_${ctl}_controller bench_controller.c $<TARGET_OBJECTS:${ctl}_obj>
                  ${FMI2_LAYER_OBJECTS})
   target_link_libraries(bench_${ctl}_controller PRIVATE task control_law rbd_core

@@ -26,6 +26,7 @@
 
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "fmi2Functions.h"
 #include "fmi3FunctionTypes.h" /* fmi3LogMessageCallback (the FMI 3.0 layer, fmi3_functions.c) */
@@ -74,6 +75,28 @@ struct fmu_instance;
 
 /* ---- the model definition ---------------------------------------------------------------- */
 
+/* What a field of the model's plain data that is not a variable must hold in a state being
+ * restored (fmu_model_def.state_fields). The layer checks DOUBLES, FIXED, FLAGS and STRING itself;
+ * INDEX and MODEL fields are the model's validate_state's to check. */
+typedef enum {
+  FMU_FIELD_DOUBLES = 0, /* doubles, each finite */
+  FMU_FIELD_FIXED,       /* bytes equal to those of the instance as built (counts, the law) */
+  FMU_FIELD_FLAGS,       /* ints, each 0 or 1 */
+  FMU_FIELD_STRING,      /* chars, NUL-terminated within the field */
+  FMU_FIELD_INDEX,       /* ints the model follows as indices or enumerations */
+  FMU_FIELD_MODEL        /* an rbd_model (fmu_src/core/rbd.h) */
+} fmu_field_kind;
+
+typedef struct {
+  const char *name;      /* the C field, for messages and tests ("x", "hand_frame") */
+  size_t offset;         /* in the model's plain data */
+  size_t size;           /* bytes */
+  fmu_field_kind kind;
+} fmu_state_field;
+
+/* A table entry for field f of struct type T: FMU_STATE_FIELD(plant_data, x, FMU_FIELD_DOUBLES). */
+#define FMU_STATE_FIELD(T, f, kind) {#f, offsetof(T, f), sizeof(((T *)0)->f), (kind)}
+
 typedef struct {
   const char *model_identifier;   /* also the shared library name */
   const char *model_name;
@@ -103,12 +126,16 @@ typedef struct {
    * follows, and every number that is not in the variable table, against the instance's model as
    * built (inst->data_at_start). mode is the fmu_state the instance will be in (parameters are
    * checked at ExitInitializationMode, so their ranges hold only after it). The layer has
-   * already checked the header and the table's variables (Reals finite, Booleans 0 or 1, Strings
-   * NUL-terminated). Return 0, or non-zero with the field and the problem in why[size], e.g.
-   * "n = -1, not the 15 joints of this FMU". Optional for a model whose data holds nothing but
-   * variables. */
+   * already checked the header, the table's variables (Reals finite, Booleans 0 or 1, Strings
+   * NUL-terminated) and the generic state_fields. Return 0, or non-zero with the field and the
+   * problem in why[size], e.g.
+   * "hand 1: frame 70 and body 6 are not a link of the robot". Optional when state_fields has
+   * no INDEX or MODEL field. */
   int (*validate_state)(const struct fmu_instance *inst, const void *data, int mode, char *why,
                         size_t size);
+  /* The fields of the plain data that are not variables and that the model reads, ending with a
+   * NULL name (NULL: none): the layer checks each by its kind before validate_state runs. */
+  const fmu_state_field *state_fields;
 } fmu_model_def;
 
 typedef enum {

@@ -389,21 +389,8 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
 
 /* ---- FMU state ----------------------------------------------------------------------------- */
 
-#define STATE_MAGIC UINT64_C(0x32554d46524b5344) /* "DSKRFMU2" */
-
-/* The instance's clock, mode and experiment: every setting that is not in the model's data (the
- * debug-logging settings are the importer's, not the simulation's, and stay as they are). An
- * undefined stop time or tolerance is saved as 0. */
 typedef struct {
-  uint64_t magic;
-  char guid[64];
-  uint64_t data_size;
-  double time, start_time, stop_time, tolerance;
-  int32_t fsm_state, stop_time_defined, tolerance_defined, reserved;
-} state_header;
-
-typedef struct {
-  state_header h;
+  fmu_state_header h;
   /* followed by data_size bytes of model data */
 } fmu_saved_state;
 
@@ -420,14 +407,14 @@ fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fnam
   fmu_saved_state *s;
   if (!state) return fmu_error(inst, fname, "FMUstate is NULL");
   s = (fmu_saved_state *)*state;
-  if (s && (s->h.magic != STATE_MAGIC || s->h.data_size != inst->def->data_size))
+  if (s && (s->h.magic != FMU_STATE_MAGIC || s->h.data_size != inst->def->data_size))
     return fmu_error(inst, fname, "*FMUstate is not a state of this FMU (pass NULL for a new one)");
   if (!s) {
     s = (fmu_saved_state *)fmu_calloc(inst, 1, saved_size(inst));
     if (!s) return fmu_error(inst, fname, "out of memory");
   }
   memset(&s->h, 0, sizeof s->h);
-  s->h.magic = STATE_MAGIC;
+  s->h.magic = FMU_STATE_MAGIC;
   memcpy(s->h.guid, inst->guid, sizeof s->h.guid);
   s->h.data_size = inst->def->data_size;
   s->h.time = inst->time;
@@ -443,8 +430,8 @@ fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fnam
 }
 
 /* The identity of a saved state: this FMU's magic, size and GUID. */
-static int same_fmu(const fmu_instance *inst, const state_header *h) {
-  return h->magic == STATE_MAGIC && h->data_size == inst->def->data_size &&
+static int same_fmu(const fmu_instance *inst, const fmu_state_header *h) {
+  return h->magic == FMU_STATE_MAGIC && h->data_size == inst->def->data_size &&
          memcmp(h->guid, inst->guid, sizeof h->guid) == 0;
 }
 
@@ -460,7 +447,7 @@ static int flag01(int32_t v) { return v == 0 || v == 1; }
 
 /* The header's clock, mode and experiment (the identity is checked by the caller). Returns 0, or
  * -1 with the field in why. */
-static int check_header(const state_header *h, char *why, size_t n) {
+static int check_header(const fmu_state_header *h, char *why, size_t n) {
   const unsigned mode = (unsigned)h->fsm_state;
   const double tol = 1e-9 * (fabs(h->time) > 1.0 ? fabs(h->time) : 1.0);
   if (h->fsm_state <= 0 || !(mode & FMU_ALL_STATES) || (mode & (mode - 1)))
@@ -514,15 +501,55 @@ static int check_variables(const fmu_instance *inst, const unsigned char *data, 
   return 0;
 }
 
-/* The whole candidate: identity, header, variables, the model's own check. Returns 1, or 0 after
- * logging which field is wrong (nothing of the instance was changed). */
+/* The model's state_fields of the kinds the layer checks. */
+static int check_fields(const fmu_instance *inst, const unsigned char *data, char *why, size_t n) {
+  const fmu_state_field *f;
+  const unsigned char *built = (const unsigned char *)inst->data_at_start;
+  for (f = inst->def->state_fields; f && f->name; ++f) {
+    const unsigned char *p = data + f->offset;
+    size_t i;
+    double x;
+    int b;
+    switch (f->kind) {
+      case FMU_FIELD_DOUBLES:
+        for (i = 0; i < f->size / sizeof x; ++i) {
+          memcpy(&x, p + i * sizeof x, sizeof x);
+          if (!isfinite(x))
+            return snprintf(why, n, "%s[%zu] is not finite (%g)", f->name, i, x), -1;
+        }
+        break;
+      case FMU_FIELD_FIXED:
+        if (memcmp(p, built + f->offset, f->size) != 0)
+          return snprintf(why, n, "%s differs from this FMU's as built", f->name), -1;
+        break;
+      case FMU_FIELD_FLAGS:
+        for (i = 0; i < f->size / sizeof b; ++i) {
+          memcpy(&b, p + i * sizeof b, sizeof b);
+          if (b != 0 && b != 1)
+            return snprintf(why, n, "%s[%zu] is %d, not 0 or 1", f->name, i, b), -1;
+        }
+        break;
+      case FMU_FIELD_STRING:
+        if (!memchr(p, '\0', f->size))
+          return snprintf(why, n, "%s is not NUL-terminated", f->name), -1;
+        break;
+      default: /* INDEX, MODEL: validate_state */
+        break;
+    }
+  }
+  return 0;
+}
+
+/* The whole candidate: identity, header, variables, fields, the model's own check. Returns 1, or
+ * 0 after logging which field is wrong (nothing of the instance was changed). */
 static int valid_candidate(fmu_instance *inst, const fmu_saved_state *s, const char *fname) {
   char why[512];
   int bad;
   if (!valid_state(inst, s, fname)) return 0;
   why[0] = '\0';
   bad = check_header(&s->h, why, sizeof why) != 0 ||
-        check_variables(inst, saved_data_c(s), why, sizeof why) != 0;
+        check_variables(inst, saved_data_c(s), why, sizeof why) != 0 ||
+        check_fields(inst, saved_data_c(s), why, sizeof why) != 0;
   if (!bad && inst->def->validate_state &&
       inst->def->validate_state(inst, saved_data_c(s), s->h.fsm_state, why, sizeof why) != 0)
     bad = 1;

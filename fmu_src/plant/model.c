@@ -13,6 +13,7 @@
  * [t, t + h)), so the integration of a step depends only on the plain-data state: a copied FMU
  * state continues bit for bit. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -852,26 +853,17 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
 
 /* ---- restoring a saved state ----------------------------------------------------------------- */
 
-static int all_finite(const double *v, int n) {
-  int i;
-  for (i = 0; i < n; ++i)
-    if (!isfinite(v[i])) return 0;
-  return 1;
-}
-
-/* The numbers of the state that are not variables (the layer checks those): finite. */
-static const char *state_numbers_problem(const plant_data *d) {
-  if (!all_finite(d->x, d->nx)) return "x (the integrated state) is not finite";
-  if (!all_finite(d->tgt_R_in_body, 9) || !all_finite(d->tgt_p_in_body, 3))
-    return "the target's pose on hand 1's body is not finite";
-  if (!all_finite(&d->grasp_local[0][0], 6)) return "grasp_local is not finite";
-  if (!all_finite(d->P_ref, 3) || !all_finite(d->L_ref, 3) || !all_finite(d->Lt_ref, 3))
-    return "the reference momentum is not finite";
-  if (!all_finite(&d->target_inertia.mass, 1) || !all_finite(d->target_inertia.com, 3) ||
-      !all_finite(d->target_inertia.I, 9))
-    return "target_inertia is not finite";
-  return NULL;
-}
+/* What a restored state holds beyond the variables (the layer checks the generic kinds). */
+#define PLANT_FIELD(f, kind) FMU_STATE_FIELD(plant_data, f, kind)
+static const fmu_state_field STATE_FIELDS[] = {
+    PLANT_FIELD(robot, FMU_FIELD_MODEL),      PLANT_FIELD(joined, FMU_FIELD_MODEL),
+    PLANT_FIELD(n, FMU_FIELD_FIXED),          PLANT_FIELD(nx, FMU_FIELD_FIXED),
+    PLANT_FIELD(hand_frame, FMU_FIELD_INDEX), PLANT_FIELD(hand_body, FMU_FIELD_INDEX),
+    PLANT_FIELD(captured, FMU_FIELD_FLAGS),   PLANT_FIELD(x, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(tgt_R_in_body, FMU_FIELD_DOUBLES), PLANT_FIELD(tgt_p_in_body, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(grasp_local, FMU_FIELD_DOUBLES), PLANT_FIELD(target_inertia, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(P_ref, FMU_FIELD_DOUBLES),    PLANT_FIELD(L_ref, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(Lt_ref, FMU_FIELD_DOUBLES),   {NULL, 0, 0, FMU_FIELD_DOUBLES}};
 
 static double norm4(const double q[4]) {
   return sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -891,34 +883,28 @@ static const char *initialised_problem(const plant_data *d) {
   return NULL;
 }
 
-/* A candidate state (fmu_model_def.validate_state): the counts and the robot are this FMU's
- * (the robot never changes after build: byte for byte that of resources/robot.urdf), the joined
- * model a consistent model of the same tree, the hand frames and bodies in range and consistent,
- * the flags 0 or 1, the numbers finite, and once initialised the parameters in range. */
+/* A candidate state (fmu_model_def.validate_state; n and nx are checked by the layer): the
+ * robot is this FMU's (it never changes after build: byte for byte that of resources/robot.urdf),
+ * the joined model a consistent model of the same tree, the hand frames and bodies in range and
+ * consistent, and once initialised the parameters in range. */
 static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                           size_t size) {
   const plant_data *d = (const plant_data *)data;
   const plant_data *built = (const plant_data *)inst->data_at_start;
-  const char *problem;
+  const char *problem = NULL;
   char msg[200] = "";
   int k;
-  if (d->n != built->n || d->nx != built->nx)
-    return snprintf(why, size, "n = %d, nx = %d: not the %d joints and %d states of this FMU",
-                    d->n, d->nx, built->n, built->nx), -1;
   if (memcmp(&d->robot, &built->robot, sizeof d->robot) != 0)
     return snprintf(why, size, "robot: not the model of this FMU's resources/robot.urdf"), -1;
   if (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
       !rbd_model_same_structure(&d->joined, &d->robot))
     return snprintf(why, size, "joined: %s", msg[0] ? msg : "another tree than the robot's"), -1;
-  if (d->captured != 0 && d->captured != 1)
-    return snprintf(why, size, "captured = %d, not 0 or 1", d->captured), -1;
   for (k = 0; k < 2; ++k)
     if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
         d->hand_body[k] != d->robot.frames[d->hand_frame[k]].body)
       return snprintf(why, size, "hand %d: frame %d and body %d are not a link of the robot",
                       k + 1, d->hand_frame[k], d->hand_body[k]), -1;
-  problem = state_numbers_problem(d);
-  if (!problem && (mode & FMU_INITIALISED_STATES)) problem = initialised_problem(d);
+  if (mode & FMU_INITIALISED_STATES) problem = initialised_problem(d);
   if (problem) return snprintf(why, size, "%s", problem), -1;
   return 0;
 }
@@ -939,4 +925,5 @@ const fmu_model_def FMU_MODEL = {
     update_outputs,
     NULL,
     validate_state,
+    STATE_FIELDS,
 };

@@ -245,6 +245,8 @@ int main(void) {
   RUN_TEST(test_accepted_near_the_bounds);
   RUN_TEST(test_hostile_sizes);
   RUN_TEST(test_files_that_are_not_urdf);
-  printf("%zu hostile documents and 9 hostile files refused\n", sizeof k_corpus / sizeof k_corpus[0]);
+  printf("%zu hostile documents refused, and the files: a FIFO, a directory, a device, one too "
+         "large, an empty one, one with a NUL byte, an unreadable one\n",
+         sizeof k_corpus / sizeof k_corpus[0]);
   return TEST_REPORT();
 }

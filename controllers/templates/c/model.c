@@ -14,14 +14,14 @@
  *   - do_step(t, h) only advances the controller's own state, here the latch of q_ref. Until the
  *     latch q_ref is the current q (latch_q_ref = true), so tau(t0) is the same before and after
  *     the first step;
- *   - a saved FMU state is checked before it is restored (validate_state): every count and flag
- *     the model follows and every number that is not a variable.
+ *   - a saved FMU state is checked before it is restored: every count and flag the model follows
+ *     and every number that is not a variable (STATE_FIELDS, validate_state).
  *
  * To start a controller of your own: copy this directory, rename the identifiers in config.h,
  * keep the inputs you need (names and units of the plant's outputs, docs/controller_interface.md)
  * and the outputs tau[1..n] (N.m), declare each output's dependencies, and replace the law in
  * update_outputs (and any state of your own in do_step). */
-#include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -137,21 +137,18 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
   return fmi2OK;
 }
 
-/* A saved state being restored: what is not a variable (the layer checks those) must be
- * consistent with this FMU -- the joint count it was built with, the latch flag 0 or 1, the
- * latched reference finite -- and once initialised the gains >= 0. Every index the model follows
- * (here only n) is checked before the state is used. */
+/* A saved state being restored: what is not a variable must be consistent with this FMU -- the
+ * joint count it was built with, the latch flag 0 or 1, the latched reference finite (the layer
+ * checks these fields, STATE_FIELDS) -- and once initialised the gains >= 0 (validate_state). */
+static const fmu_state_field STATE_FIELDS[] = {FMU_STATE_FIELD(pd_data, n, FMU_FIELD_FIXED),
+                                               FMU_STATE_FIELD(pd_data, latched, FMU_FIELD_FLAGS),
+                                               FMU_STATE_FIELD(pd_data, q_ref, FMU_FIELD_DOUBLES),
+                                               {NULL, 0, 0, FMU_FIELD_DOUBLES}};
+
 static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                           size_t size) {
   const pd_data *d = (const pd_data *)data;
-  const pd_data *built = (const pd_data *)inst->data_at_start;
-  int i;
-  if (d->n != built->n)
-    return snprintf(why, size, "n = %d, not the %d joints of this FMU", d->n, built->n), -1;
-  if (d->latched != 0 && d->latched != 1)
-    return snprintf(why, size, "latched = %d, not 0 or 1", d->latched), -1;
-  for (i = 0; i < d->n; ++i)
-    if (!isfinite(d->q_ref[i])) return snprintf(why, size, "q_ref[%d] is not finite", i + 1), -1;
+  (void)inst;
   if ((mode & FMU_INITIALISED_STATES) && (d->kp < 0.0 || d->kd < 0.0))
     return snprintf(why, size, "Kp = %g or Kd = %g is negative", d->kp, d->kd), -1;
   return 0;
@@ -160,4 +157,4 @@ static int validate_state(const fmu_instance *inst, const void *data, int mode, 
 const fmu_model_def FMU_MODEL = {PD_MODEL_IDENTIFIER, PD_MODEL_NAME, PD_DESCRIPTION, PD_VERSION,
                                  {NULL, NULL, NULL, NULL}, sizeof(pd_data), PD_MAX_VARS, build,
                                  NULL, NULL, exit_initialization, do_step, update_outputs,
-                                 NULL, validate_state};
+                                 NULL, validate_state, STATE_FIELDS};
