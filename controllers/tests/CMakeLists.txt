@@ -9,25 +9,19 @@ foreach(ctl rac torque_optimal)
   if(ctl STREQUAL "torque_optimal")
     set(defs CTL_TEST_TORQUE_OPTIMAL=1)
   endif()
-  add_c_test(test_fmi_${ctl} NAME fmi_${ctl}_controller
-    SOURCES test_fmi_controller.c $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
-    INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
-    LIBRARIES task control_law rbd_core SUNDIALS::generic_static
-    DEFINITIONS ${defs}
-    ARGS ${res}/)
-
-  add_c_test(test_limits_${ctl} NAME fmi_${ctl}_controller_limits
-    SOURCES test_controller_limits.c $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
-    INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
-    LIBRARIES task control_law rbd_core SUNDIALS::generic_static
-    DEFINITIONS ${defs}
-    ARGS ${res}/)
-  add_c_test(test_state_fuzz_${ctl} NAME fmi_${ctl}_controller_state_fuzz
-    SOURCES test_state_fuzz_controller.c $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
-    INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
-    LIBRARIES task control_law rbd_core SUNDIALS::generic_static
-    DEFINITIONS ${defs}
-    ARGS ${res}/)
+  # the FMI behaviour, the divergence diagnostics (URDF limits, singular tasks), the state fuzz
+  foreach(t "fmi;;test_fmi_controller.c" "limits;_limits;test_controller_limits.c"
+            "state_fuzz;_state_fuzz;test_state_fuzz_controller.c")
+    list(GET t 0 kind)
+    list(GET t 1 suffix)
+    list(GET t 2 source)
+    add_c_test(test_${kind}_${ctl} NAME fmi_${ctl}_controller${suffix}
+      SOURCES ${source} $<TARGET_OBJECTS:${ctl}_obj> ${FMI2_LAYER_OBJECTS}
+      INCLUDES ${SCENARIO_HEADER_DIR} ${PROJECT_SOURCE_DIR}/fmu_src/fmi/tests
+      LIBRARIES task control_law rbd_core SUNDIALS::generic_static
+      DEFINITIONS ${defs}
+      ARGS ${res}/)
+  endforeach()
 
   add_executable(bench_${ctl}_controller bench_controller.c $<TARGET_OBJECTS:${ctl}_obj>
                  ${FMI2_LAYER_OBJECTS})

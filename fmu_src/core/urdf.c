@@ -223,6 +223,15 @@ static int only_one(parser *P, const xml_token *t, int *seen, const char *owner,
   return 0;
 }
 
+/* only_one for element `tag` of link or joint `name`, and what = "<tag> of owner 'name'" for the
+ * messages about its attributes. */
+static int open_once(parser *P, const xml_token *t, int *seen, const char *owner, const char *name,
+                     const char *tag, char what[WHAT_LEN]) {
+  const int ret = only_one(P, t, seen, owner, name, tag);
+  snprintf(what, WHAT_LEN, "%s of %s '%s'", tag, owner, name);
+  return ret;
+}
+
 static int robot_start(parser *P, const xml_token *t) {
   return get_name(P, t, "name", "<robot>", P->robot_name);
 }
@@ -261,9 +270,8 @@ static int inertial_origin_start(parser *P, const xml_token *t) {
 static int mass_start(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
   char what[WHAT_LEN];
-  int ret = only_one(P, t, &L->has_mass, "link", L->name, "<mass>");
+  int ret = open_once(P, t, &L->has_mass, "link", L->name, "<mass>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<mass> of link '%s'", L->name);
   ret = get_numbers(P, t, "value", what, 1, &L->mass, 1);
   if (ret) return ret;
   if (L->mass < 0.0) return fail(P, RBD_ERR_URDF, t->at, "link '%s': <mass> value %g is negative", L->name, L->mass);
@@ -276,9 +284,8 @@ static int inertia_start(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
   char what[WHAT_LEN];
   double v[6];
-  int k, ret = only_one(P, t, &L->has_inertia, "link", L->name, "<inertia>");
+  int k, ret = open_once(P, t, &L->has_inertia, "link", L->name, "<inertia>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<inertia> of link '%s'", L->name);
   for (k = 0; k < 6; ++k) {
     ret = get_numbers(P, t, names[k], what, 1, &v[k], 1);
     if (ret) return ret;
@@ -377,9 +384,8 @@ static int joint_start(parser *P, const xml_token *t) {
 static int read_joint_link(parser *P, const xml_token *t, const char *tag, int *seen, char *out) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
-  const int ret = only_one(P, t, seen, "joint", J->name, tag);
+  const int ret = open_once(P, t, seen, "joint", J->name, tag, what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "%s of joint '%s'", tag, J->name);
   return get_name(P, t, "link", what, out);
 }
 
@@ -396,9 +402,8 @@ static int child_start(parser *P, const xml_token *t) {
 static int joint_origin_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
-  const int ret = only_one(P, t, &J->has_origin, "joint", J->name, "<origin>");
+  const int ret = open_once(P, t, &J->has_origin, "joint", J->name, "<origin>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<origin> of joint '%s'", J->name);
   return read_origin(P, t, what, J->R, J->p);
 }
 
@@ -407,9 +412,8 @@ static int axis_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
   double n;
-  int ret = only_one(P, t, &J->has_axis, "joint", J->name, "<axis>");
+  int ret = open_once(P, t, &J->has_axis, "joint", J->name, "<axis>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<axis> of joint '%s'", J->name);
   ret = get_numbers(P, t, "xyz", what, 3, J->axis, 0);
   if (ret > 0) return ret;
   if (J->type == U_FIXED) return 0;
@@ -427,9 +431,8 @@ static int axis_start(parser *P, const xml_token *t) {
 static int limit_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
-  int ret = only_one(P, t, &J->has_limit, "joint", J->name, "<limit>");
+  int ret = open_once(P, t, &J->has_limit, "joint", J->name, "<limit>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<limit> of joint '%s'", J->name);
   ret = get_numbers(P, t, "effort", what, 1, &J->effort, 0);
   if (ret > 0) return ret;
   ret = get_numbers(P, t, "velocity", what, 1, &J->velocity, 0);
