@@ -44,10 +44,12 @@ add_c_test(test_state_fuzz_plant NAME fmi_plant_state_fuzz
   SOURCES fmi/tests/test_state_fuzz_plant.c $<TARGET_OBJECTS:plant_obj> ${FMI2_LAYER_OBJECTS}
   INCLUDES fmi fmi/tests core ${FMI_HEADERS_DIR} LIBRARIES ${PLANT_TEST_LIBRARIES}
   ARGS ${PLANT_TEST_RESOURCES}/)
-add_c_test(test_fmi_names NAME fmi_plant_variable_names
-  SOURCES fmi/tests/test_fmi_names.c $<TARGET_OBJECTS:plant_obj> ${FMI2_LAYER_OBJECTS}
-  INCLUDES fmi fmi/tests ${FMI_HEADERS_DIR} LIBRARIES ${PLANT_TEST_LIBRARIES}
-  ARGS ${PLANT_TEST_RESOURCES}/ $<TARGET_FILE:plant_mdgen>)
+if(TARGET plant_mdgen) # the variable names a robot gives, at instantiation and in fmu_mdgen
+  add_c_test(test_fmi_names NAME fmi_plant_variable_names
+    SOURCES fmi/tests/test_fmi_names.c $<TARGET_OBJECTS:plant_obj> ${FMI2_LAYER_OBJECTS}
+    INCLUDES fmi fmi/tests ${FMI_HEADERS_DIR} LIBRARIES ${PLANT_TEST_LIBRARIES}
+    ARGS ${PLANT_TEST_RESOURCES}/ $<TARGET_FILE:plant_mdgen>)
+endif()
 add_c_test(test_fmi3_plant NAME fmi3_plant
   SOURCES fmi/tests/test_fmi3_plant.c $<TARGET_OBJECTS:plant_obj> ${FMI3_LAYER_OBJECTS}
   INCLUDES fmi fmi/tests ${FMI_HEADERS_DIR} LIBRARIES ${PLANT_TEST_LIBRARIES}
