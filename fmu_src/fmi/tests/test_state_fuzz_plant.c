@@ -53,7 +53,8 @@ static void test_plant_state_fuzz(void) {
 }
 
 /* The experiment is part of the state: restored after Reset, the instance integrates with the
- * saved tolerance and stop time again (bit for bit the same continuation). */
+ * saved tolerance (tighter than solver.rtol, so that another one would show in the bits) and
+ * stop time again: bit for bit the same continuation. */
 static void test_experiment_is_restored(void) {
   api_instance c = api_make("plant");
   fmu_instance *inst = (fmu_instance *)c;
@@ -62,7 +63,7 @@ static void test_experiment_is_restored(void) {
   double a, b;
   REQUIRE(c != NULL);
   q1 = vr_of(c, "q[1]");
-  REQUIRE(fmi2SetupExperiment(c, fmi2True, 1e-6, 0.0, fmi2True, 0.5) == fmi2OK);
+  REQUIRE(fmi2SetupExperiment(c, fmi2True, 1e-11, 0.0, fmi2True, 0.5) == fmi2OK);
   REQUIRE(fmi2EnterInitializationMode(c) == fmi2OK && fmi2ExitInitializationMode(c) == fmi2OK);
   set_real(c, "tau[1]", 0.5);
   steps(c, 2);
@@ -72,7 +73,7 @@ static void test_experiment_is_restored(void) {
   CHECK_EQ_INT(api_reset(c), fmi2OK);
   CHECK(inst->tolerance_defined == 0 && inst->stop_time_defined == 0);
   CHECK_EQ_INT(api_set_state(c, s), fmi2OK);
-  CHECK(inst->tolerance_defined == 1 && inst->tolerance == 1e-6);
+  CHECK(inst->tolerance_defined == 1 && inst->tolerance == 1e-11);
   CHECK(inst->stop_time_defined == 1 && inst->stop_time == 0.5);
   steps(c, 20);
   CHECK_EQ_INT(fmi2GetReal(c, &q1, 1, &b), fmi2OK);
