@@ -3,9 +3,10 @@
  * URDF effort limit, a joint rate beyond the velocity limit and a task that stays singular for
  * diag.singular_after are each logged as a warning with the time and the quantity, once per run,
  * and shown by ctrl.effort_ratio, ctrl.velocity_ratio and ctrl.singular_time; the reference case
- * logs none of them. */
-#define _POSIX_C_SOURCE 200809L /* mkstemp, close */
+ * logs none of them. A FIFO as model.urdf is refused instead of blocking. */
+#define _POSIX_C_SOURCE 200809L /* mkstemp, mkdtemp, mkfifo, close */
 #include <math.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "fmi_test.h"
@@ -177,6 +178,27 @@ static void test_negative_threshold_is_refused(void) {
   fmi2FreeInstance(c);
 }
 
+/* A FIFO given as model.urdf is refused at once (it used to block ExitInitializationMode). */
+static void test_model_urdf_fifo_is_refused(void) {
+  char dir[] = "/tmp/test_controller_limits_XXXXXX", path[128];
+  const char *value = path;
+  fmi2Component c;
+  fmi2ValueReference vr;
+  REQUIRE(mkdtemp(dir) != NULL);
+  snprintf(path, sizeof path, "%s/model.urdf", dir);
+  REQUIRE(mkfifo(path, 0600) == 0);
+  c = make();
+  REQUIRE(c != NULL);
+  vr = vr_of(c, "model.urdf");
+  CHECK_EQ_INT(fmi2SetString(c, &vr, 1, &value), fmi2OK);
+  CHECK_EQ_INT(api_init(c), fmi2Error);
+  CHECK_MSG(strstr(last_msg, "model.urdf") && strstr(last_msg, "not a regular file"), "%s",
+            last_msg);
+  fmi2FreeInstance(c);
+  remove(path);
+  rmdir(dir);
+}
+
 int main(int argc, char **argv) {
   if (!fmi_test_args(argc, argv)) return 2;
   if (!RUN_TEST(test_guid_from_resources)) return TEST_REPORT();
@@ -185,5 +207,6 @@ int main(int argc, char **argv) {
   RUN_TEST(test_velocity_limit);
   RUN_TEST(test_singular_for_too_long);
   RUN_TEST(test_negative_threshold_is_refused);
+  RUN_TEST(test_model_urdf_fifo_is_refused);
   return TEST_REPORT();
 }
