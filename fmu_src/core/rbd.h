@@ -157,8 +157,9 @@ typedef struct {
  *   after it (e.g. "<joint>.r[1]"), which must follow FMI's structured naming convention;
  * - <limit effort velocity> are finite and >= 0 (0 or absent: no limit); lower / upper are
  *   not read;
- * - the file (rbd_model_load_urdf) is a regular file of at most RBD_URDF_MAX_BYTES (a FIFO or a
- *   device is refused at once instead of blocking); the document is read in linear time (the
+ * - the file (rbd_model_load_urdf) is opened without blocking and must be seekable (a FIFO or a
+ *   socket is refused at once instead of blocking the importer), of at most RBD_URDF_MAX_BYTES,
+ *   readable (not a directory) and without a NUL byte; the document is read in linear time (the
  *   tokenizer allows at most XML_MAX_ATTRS attributes per element, xml.h). */
 #define RBD_URDF_MAX_ABS 1e12
 #define RBD_URDF_MAX_BYTES (64L * 1024L * 1024L)

@@ -19,7 +19,7 @@
  * application).
  */
 #if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
-#define _POSIX_C_SOURCE 200809L /* open, fstat, read: the file must be a regular file */
+#define _POSIX_C_SOURCE 200809L /* open, lseek, read: never block on a FIFO */
 #endif
 #include <errno.h>
 #include <math.h>
@@ -30,7 +30,7 @@
 
 #if !defined(_WIN32)
 #include <fcntl.h>
-#include <sys/stat.h>
+#include <sys/types.h>
 #include <unistd.h>
 #endif
 
@@ -708,47 +708,62 @@ static int accept_text(const char *path, char *buf, size_t n, char **doc, char *
 #if !defined(_WIN32)
 /* Reads the file into *doc (heap, NUL-terminated, freed by the caller). The document goes to the
  * heap: this is load time (instantiation), never the hot path, and importers may call
- * fmi2Instantiate on threads with small stacks. Opened without blocking and checked with fstat:
- * only a regular file of at most RBD_URDF_MAX_BYTES is read (a FIFO would block the importer
- * forever, a device never end). */
+ * fmi2Instantiate on threads with small stacks. Opened without blocking, and its size taken by
+ * seeking: what cannot be seeked (a FIFO would block the importer forever, a socket) is refused
+ * at once, and so is a file of more than RBD_URDF_MAX_BYTES. (Not fstat: its symbol would raise
+ * the glibc the FMUs need to 2.33.) */
 static int read_file(const char *path, char **doc, char *err, size_t errlen) {
-  struct stat st;
   char *buf;
   size_t n = 0;
+  off_t size;
   const int fd = open(path, O_RDONLY | O_NONBLOCK);
   if (fd < 0) {
     message(err, errlen, "cannot open URDF file '%s': %s", path, strerror(errno));
     return RBD_ERR_IO;
   }
-  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+  if (lseek(fd, 0, SEEK_SET) != 0) {
     close(fd);
-    message(err, errlen, "URDF file '%s' is not a regular file (a directory, FIFO, socket or device)", path);
+    message(err, errlen, "URDF file '%s' is not a regular file (it cannot be seeked: a FIFO or a socket?)", path);
     return RBD_ERR_IO;
   }
-  if (st.st_size > RBD_URDF_MAX_BYTES) {
+  {
+    char probe;
+    if (read(fd, &probe, 1) < 0) { /* a directory */
+      message(err, errlen, "cannot read URDF file '%s': %s", path, strerror(errno));
+      close(fd);
+      return RBD_ERR_IO;
+    }
+  }
+  size = lseek(fd, 0, SEEK_END);
+  if (size < 0 || lseek(fd, 0, SEEK_SET) != 0) {
     close(fd);
-    message(err, errlen, "URDF file '%s' is too large (%lld bytes, at most %ld)", path, (long long)st.st_size,
+    message(err, errlen, "cannot read URDF file '%s': its size is unknown", path);
+    return RBD_ERR_IO;
+  }
+  if (size > RBD_URDF_MAX_BYTES) {
+    close(fd);
+    message(err, errlen, "URDF file '%s' is too large (%lld bytes, at most %ld)", path, (long long)size,
             RBD_URDF_MAX_BYTES);
     return RBD_ERR_IO;
   }
-  buf = (char *)malloc((size_t)st.st_size + 1);
+  buf = (char *)malloc((size_t)size + 1);
   if (!buf) {
     close(fd);
     message(err, errlen, "cannot read URDF file '%s': out of memory", path);
     return RBD_ERR_IO;
   }
-  while (n < (size_t)st.st_size) { /* a file that grows meanwhile is read up to its size at fstat */
-    const ssize_t got = read(fd, buf + n, (size_t)st.st_size - n);
+  while (n < (size_t)size) { /* a file that grows meanwhile is read up to its size when opened */
+    const ssize_t got = read(fd, buf + n, (size_t)size - n);
     if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) break;
+    if (got <= 0) {
+      message(err, errlen, "cannot read URDF file '%s': %s", path, got < 0 ? strerror(errno) : "it ended early");
+      close(fd);
+      free(buf);
+      return RBD_ERR_IO;
+    }
     n += (size_t)got;
   }
   close(fd);
-  if (n != (size_t)st.st_size) {
-    free(buf);
-    message(err, errlen, "cannot read URDF file '%s'", path);
-    return RBD_ERR_IO;
-  }
   return accept_text(path, buf, n, doc, err, errlen);
 }
 #else

@@ -207,11 +207,14 @@ static void test_files_that_are_not_urdf(void) {
   CHECK_MSG(ret == RBD_ERR_IO && strstr(err, "not a regular file") && strstr(err, path), "FIFO: %s", err);
   CHECK_CMP(seconds_since(start), <, 1.0);
   remove(path);
-  /* a directory, a device */
+  /* a directory; a device (its size is 0: an empty document) */
   ret = rbd_model_load_urdf(&g_model, dir, err, sizeof err);
-  CHECK_MSG(ret == RBD_ERR_IO && strstr(err, "not a regular file"), "directory: %s", err);
+  CHECK_MSG(ret == RBD_ERR_IO && strstr(err, "cannot read") && strstr(err, "directory"), "directory: %s",
+            err);
+  start = clock();
   ret = rbd_model_load_urdf(&g_model, "/dev/zero", err, sizeof err);
-  CHECK_MSG(ret == RBD_ERR_IO && strstr(err, "not a regular file"), "/dev/zero: %s", err);
+  CHECK_MSG(ret == RBD_ERR_XML && strstr(err, "no root element"), "/dev/zero: %s", err);
+  CHECK_CMP(seconds_since(start), <, 1.0);
   /* a sparse file larger than RBD_URDF_MAX_BYTES: refused from its size, not read */
   fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0600);
   REQUIRE(fd >= 0);
