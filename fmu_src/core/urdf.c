@@ -182,6 +182,16 @@ static int get_numbers(parser *P, const xml_token *t, const char *an, const char
   return ABSENT;
 }
 
+/* One number >= 0 in attribute an (required, or else left alone when absent). Returns 0 or an
+ * error code. */
+static int get_nonnegative(parser *P, const xml_token *t, const char *an, const char *what, double *out,
+                           int required) {
+  const int ret = get_numbers(P, t, an, what, 1, out, required);
+  if (ret > 0) return ret;
+  if (*out < 0.0) return fail(P, RBD_ERR_URDF, t->at, "attribute '%s' of %s: %g is negative", an, what, *out);
+  return 0;
+}
+
 /* <origin xyz rpy> (both optional, default zero) */
 static int read_origin(parser *P, const xml_token *t, const char *what, double R[9], double p[3]) {
   double rpy[3] = {0.0, 0.0, 0.0};
@@ -270,12 +280,8 @@ static int inertial_origin_start(parser *P, const xml_token *t) {
 static int mass_start(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
   char what[WHAT_LEN];
-  int ret = open_once(P, t, &L->has_mass, "link", L->name, "<mass>", what);
-  if (ret) return ret;
-  ret = get_numbers(P, t, "value", what, 1, &L->mass, 1);
-  if (ret) return ret;
-  if (L->mass < 0.0) return fail(P, RBD_ERR_URDF, t->at, "link '%s': <mass> value %g is negative", L->name, L->mass);
-  return 0;
+  const int ret = open_once(P, t, &L->has_mass, "link", L->name, "<mass>", what);
+  return ret ? ret : get_nonnegative(P, t, "value", what, &L->mass, 1);
 }
 
 /* <inertia ixx ixy ixz iyy iyz izz>, all required: the symmetric tensor Icom. */
@@ -432,15 +438,9 @@ static int limit_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
   int ret = open_once(P, t, &J->has_limit, "joint", J->name, "<limit>", what);
-  if (ret) return ret;
-  ret = get_numbers(P, t, "effort", what, 1, &J->effort, 0);
-  if (ret > 0) return ret;
-  ret = get_numbers(P, t, "velocity", what, 1, &J->velocity, 0);
-  if (ret > 0) return ret;
-  if (J->effort < 0.0 || J->velocity < 0.0)
-    return fail(P, RBD_ERR_URDF, t->at, "joint '%s': <limit> effort %g and velocity %g must be >= 0", J->name,
-                J->effort, J->velocity);
-  return 0;
+  if (!ret) ret = get_nonnegative(P, t, "effort", what, &J->effort, 0);
+  if (!ret) ret = get_nonnegative(P, t, "velocity", what, &J->velocity, 0);
+  return ret;
 }
 
 static int mimic_start(parser *P, const xml_token *t) {

@@ -215,7 +215,7 @@ static const error_case k_errors[] = {
     {"zero mass on a moving body",
      ROBOT(LINK("a") "<link name='b'><inertial><mass value='0'/>" INERTIA "</inertial></link>" JOINT("j", "a", "b")),
      "link 'b' (moving body of joint 'j'): non-positive mass"},
-    {"negative mass", INERTIAL_A("<mass value='-1'/>" INERTIA), "link 'a': <mass> value -1 is negative"},
+    {"negative mass", INERTIAL_A("<mass value='-1'/>" INERTIA), "attribute 'value' of <mass> of link 'a': -1 is negative"},
     {"no links", "<robot name='r'/>", "has no <link>"},
     {"mimic", ROBOT_AB("revolute", "<mimic joint='x'/>"), "<mimic> joints are not supported"},
 };
