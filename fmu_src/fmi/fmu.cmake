@@ -16,7 +16,6 @@ if(NOT TARGET fmi_common)
     ${FMI_LAYER_DIR}/fmu_core.c
     ${FMI_LAYER_DIR}/vartable.c
     ${FMI_LAYER_DIR}/log.c
-    ${FMI_LAYER_DIR}/names.c
     ${FMI_LAYER_DIR}/model_description.c)
   target_include_directories(fmi_common PUBLIC ${FMI_LAYER_DIR} ${FMI_HEADERS_DIR})
   foreach(v 2 3)

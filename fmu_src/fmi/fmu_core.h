@@ -53,7 +53,7 @@ int fmu_core_dir_path(const char *dir, char *out, size_t size);
 fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
                                     const char *resource_dir, int logging_on);
 void fmu_core_instance_free(fmu_instance *inst);
-/* The built variable names (names.c): each follows the structured naming convention and is
+/* The built variable names (vartable.c): each follows the structured naming convention and is
  * unique. Returns 0, or -1 after logging the offending name(s). */
 int fmu_core_check_names(fmu_instance *inst);
 /* fmiXInstantiate's end: the identifier the importer read from modelDescription.xml (what:
