@@ -77,14 +77,16 @@ struct fmu_instance;
 
 /* What a field of the model's plain data that is not a variable must hold in a state being
  * restored (fmu_model_def.state_fields). The layer checks DOUBLES, FIXED, FLAGS and STRING itself;
- * INDEX and MODEL fields are the model's validate_state's to check. */
+ * INDEX, MODEL and OPAQUE fields are the model's validate_state's to check (every count and
+ * index in them before anything follows one). */
 typedef enum {
   FMU_FIELD_DOUBLES = 0, /* doubles, each finite */
   FMU_FIELD_FIXED,       /* bytes equal to those of the instance as built (counts, the law) */
   FMU_FIELD_FLAGS,       /* ints, each 0 or 1 */
   FMU_FIELD_STRING,      /* chars, NUL-terminated within the field */
   FMU_FIELD_INDEX,       /* ints the model follows as indices or enumerations */
-  FMU_FIELD_MODEL        /* an rbd_model (fmu_src/core/rbd.h) */
+  FMU_FIELD_MODEL,       /* an rbd_model (fmu_src/core/rbd.h) */
+  FMU_FIELD_OPAQUE       /* any other struct (counts, indices and numbers mixed) */
 } fmu_field_kind;
 
 typedef struct {

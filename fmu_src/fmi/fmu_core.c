@@ -533,7 +533,7 @@ static int check_fields(const fmu_instance *inst, const unsigned char *data, cha
         if (!memchr(p, '\0', f->size))
           return snprintf(why, n, "%s is not NUL-terminated", f->name), -1;
         break;
-      default: /* INDEX, MODEL: validate_state */
+      default: /* INDEX, MODEL, OPAQUE: validate_state */
         break;
     }
   }

@@ -4,8 +4,9 @@
  *
  * Two kinds of case:
  *  - targeted corruptions, each breaking one documented invariant of a state (fmu_core.h:
- *    the header; fmu.h: the variables and the model's state_fields by kind; rbd.h: an
- *    rbd_model's counts, indices, unit axes, rigid transforms, physical bodies): NaN or an
+ *    the header; fmu.h: the variables and the model's state_fields by kind -- all but OPAQUE
+ *    ones, which the random flips reach; rbd.h: an rbd_model's counts, indices, unit axes,
+ *    rigid transforms, physical bodies): NaN or an
  *    infinity in a double, -1, INT_MIN, INT_MAX or a count + 1 in an int, 2 in a flag, a string
  *    without its NUL, another mode, a time before the start. Such a state is INCONSISTENT: both
  *    DeSerializeFMUstate (from bytes) and SetFMUstate (the state object changed in memory) must
@@ -345,6 +346,8 @@ static inline void fuzz_field_edits(const fmu_instance *inst, const unsigned cha
         break;
       case FMU_FIELD_MODEL:
         fuzz_model_edits(snap, off, fl->name, L);
+        break;
+      case FMU_FIELD_OPAQUE: /* the random flips reach it */
         break;
     }
   }
