@@ -84,7 +84,8 @@ typedef enum {
   FMU_FIELD_FIXED,       /* bytes equal to those of the instance as built (counts, the law) */
   FMU_FIELD_FLAGS,       /* ints, each 0 or 1 */
   FMU_FIELD_STRING,      /* chars, NUL-terminated within the field */
-  FMU_FIELD_INDEX,       /* ints the model follows as indices or enumerations */
+  FMU_FIELD_INDEX,       /* ints the model follows as indices or enumerations (a sentinel such
+                            as -1 where the model allows one) */
   FMU_FIELD_MODEL,       /* an rbd_model (fmu_src/core/rbd.h) */
   FMU_FIELD_OPAQUE       /* any other struct (counts, indices and numbers mixed) */
 } fmu_field_kind;

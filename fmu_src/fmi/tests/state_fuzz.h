@@ -7,11 +7,12 @@
  *    the header; fmu.h: the variables and the model's state_fields by kind -- all but OPAQUE
  *    ones, which the random flips reach; rbd.h: an rbd_model's counts, indices, unit axes,
  *    rigid transforms, physical bodies): NaN or an
- *    infinity in a double, -1, INT_MIN, INT_MAX or a count + 1 in an int, 2 in a flag, a string
+ *    infinity in a double, INT_MIN, INT_MAX, -1 or a count + 1 in an int, 2 in a flag, a string
  *    without its NUL, another mode, a time before the start. Such a state is INCONSISTENT: both
  *    DeSerializeFMUstate (from bytes) and SetFMUstate (the state object changed in memory) must
  *    return an error, and the live instance must be left exactly as it was. Corruptions that may
- *    give another consistent state (an index + 1, 1e300 in a double) are expected either way;
+ *    give another consistent state (an index + 1 or -1, which may be a sentinel, 1e300 in a
+ *    double) are expected either way;
  *  - random corruptions: 1 to 4 bytes flipped anywhere, or anywhere but in the robot models. A
  *    flip may give another consistent state (a double to another finite value) and be accepted.
  * Whatever is accepted is then stepped and read: that must be memory-safe (ASan), and the data
@@ -337,7 +338,7 @@ static inline void fuzz_field_edits(const fmu_instance *inst, const unsigned cha
         break;
       case FMU_FIELD_INDEX:
         for (i = 0; i < nint; ++i) {
-          fuzz_push(L, fuzz_int(off + 4 * i, -1, 1, fl->name, (long)i));
+          fuzz_push(L, fuzz_int(off + 4 * i, -1, 0, fl->name, (long)i)); /* maybe a sentinel */
           fuzz_push(L, fuzz_int(off + 4 * i, INT_MAX, 1, fl->name, (long)i));
           fuzz_push(L, fuzz_int(off + 4 * i, INT_MIN, 1, fl->name, (long)i));
           fuzz_push(L, fuzz_int(off + 4 * i, fuzz_read_int(snap, off + 4 * i) + 1, 0, fl->name,
