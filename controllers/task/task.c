@@ -30,7 +30,7 @@ static void body_point_in_world(const rbd_data *rd, int body, const double p_bod
 }
 
 /* a_ref - bias for one 3-row block: a_d + kd (v_d - v) + kp e - bias */
-static void pd_block(const ctl_data *d, const double a_d[3], const double v_d[3], const double v[3],
+static void pd_block(const ctl_vars *d, const double a_d[3], const double v_d[3], const double v[3],
                      const double e[3], const double bias[3], double out[3]) {
   int i;
   for (i = 0; i < 3; ++i) out[i] = a_d[i] + d->kd * (v_d[i] - v[i]) + d->kp * e[i] - bias[i];
@@ -41,7 +41,7 @@ static void copy_rows(const double *src, int row0, int n, double *dst) {
 }
 
 /* cl_params from the dls.* and nullspace_damping parameters. */
-static cl_params ctl_params(const ctl_data *d) {
+static cl_params ctl_params(const ctl_vars *d) {
   cl_params p = cl_params_default();
   p.eps = d->dls_eps;
   p.lambda_max = d->dls_lambda_max;
@@ -110,76 +110,76 @@ typedef struct {
   const char *name, *unit, *display_unit;
   fmu_variability variability;
   unsigned deps_rac, deps_to;
-  size_t offset; /* of the double in ctl_data */
+  size_t offset; /* of the double in ctl_vars */
   const char *description;
 } ctl_scalar_output;
 
 static const ctl_scalar_output SCALAR_OUTPUTS[] = {
-    {"ctrl.err.hand1_pos", "m", NULL, FMU_CONTINUOUS, D_POS, D_POS, offsetof(ctl_data, err_pos[0]),
+    {"ctrl.err.hand1_pos", "m", NULL, FMU_CONTINUOUS, D_POS, D_POS, offsetof(ctl_vars, err_pos[0]),
      "|r_d - r| of hand 1 where its position is a task, else 0"},
     {"ctrl.err.hand1_rot", "rad", "deg", FMU_CONTINUOUS, D_ROT, D_ROT,
-     offsetof(ctl_data, err_rot[0]),
+     offsetof(ctl_vars, err_rot[0]),
      "|rotation-vector error| of hand 1's orientation (held at the start)"},
-    {"ctrl.err.hand2_pos", "m", NULL, FMU_CONTINUOUS, D_POS, 0, offsetof(ctl_data, err_pos[1]),
+    {"ctrl.err.hand2_pos", "m", NULL, FMU_CONTINUOUS, D_POS, 0, offsetof(ctl_vars, err_pos[1]),
      "|r_d - r| of hand 2 where its position is a task, else 0"},
     {"ctrl.err.hand2_rot", "rad", "deg", FMU_CONTINUOUS, D_ROT, D_ROT,
-     offsetof(ctl_data, err_rot[1]),
+     offsetof(ctl_vars, err_rot[1]),
      "|rotation-vector error| of hand 2's orientation (held at the start)"},
     {"ctrl.err.base_att", "rad", "deg", FMU_CONTINUOUS, D(IN_BASE_QUAT), D(IN_BASE_QUAT),
-     offsetof(ctl_data, err_base),
+     offsetof(ctl_vars, err_base),
      "|rotation-vector error| of the base attitude (held at the start)"},
-    {"ctrl.err.e", "m", NULL, FMU_CONTINUOUS, 0, D_ROT, offsetof(ctl_data, err_e),
+    {"ctrl.err.e", "m", NULL, FMU_CONTINUOUS, 0, D_ROT, offsetof(ctl_vars, err_e),
      "Phase II: |e_d - e|; elsewhere 0"},
     {"ctrl.dist.hand1", "m", NULL, FMU_CONTINUOUS, D_POS | D(IN_GRASP1), D_POS | D(IN_GRASP1),
-     offsetof(ctl_data, dist[0]),
+     offsetof(ctl_vars, dist[0]),
      "|grasp1.r - hand 1 position| (inputs and the controller's FK)"},
     {"ctrl.dist.hand2", "m", NULL, FMU_CONTINUOUS, D_POS | D(IN_GRASP2), D_POS | D(IN_GRASP2),
-     offsetof(ctl_data, dist[1]),
+     offsetof(ctl_vars, dist[1]),
      "|grasp2.r - hand 2 position| (inputs and the controller's FK)"},
     {"ctrl.tau_norm", "N.m", NULL, FMU_CONTINUOUS, D_TAU_RAC, D_TAU_TO,
-     offsetof(ctl_data, tau_norm), "|tau|"},
+     offsetof(ctl_vars, tau_norm), "|tau|"},
     {"ctrl.sigma_min", "1", NULL, FMU_CONTINUOUS, D_JSTAR_RAC, D_JSTAR_TO,
-     offsetof(ctl_data, sigma_min),
+     offsetof(ctl_vars, sigma_min),
      "Smallest singular value of the stacked task Jacobian J* (m/rad and 1 rows)"},
     {"ctrl.dls_active", "1", NULL, FMU_DISCRETE, D_JSTAR_RAC, D_JSTAR_TO,
-     offsetof(ctl_data, dls_active),
+     offsetof(ctl_vars, dls_active),
      "1 if these outputs use the damped least-squares solution (ctrl.sigma_min < dls.eps), "
      "else 0"},
     {"ctrl.dls_lambda", "1", NULL, FMU_CONTINUOUS, D_JSTAR_RAC, D_JSTAR_TO,
-     offsetof(ctl_data, dls_lambda),
+     offsetof(ctl_vars, dls_lambda),
      "Damping lambda used for these outputs (0 when ctrl.dls_active = 0)"},
     {"ctrl.null_rate_norm", "rad/s", NULL, FMU_CONTINUOUS, 0, D_JSTAR_TO | D(IN_QD),
-     offsetof(ctl_data, null_rate),
+     offsetof(ctl_vars, null_rate),
      "|N N^T qd|: joint rate in the null space of J* (0 for the square eq. 25)"},
     {"ctrl.task_residual", "1", NULL, FMU_CONTINUOUS, D_TAU_RAC, D_TAU_TO,
-     offsetof(ctl_data, task_residual),
+     offsetof(ctl_vars, task_residual),
      "|J* phiddot - (a_ref - bias)|: round-off, or the damped least-squares tracking error. "
      "Unit 1: the norm combines rows in m/s2 (positions, e) and rad/s2 (orientations), in SI "
      "values"},
     {"ctrl.target_slip", "m", NULL, FMU_CONTINUOUS, 0, D_POS | D(IN_TARGET_R),
-     offsetof(ctl_data, target_slip),
+     offsetof(ctl_vars, target_slip),
      "Phase II: |target.r - the target centre the controller's model holds on hand 1's body| "
      "(0 while the target is rigidly held; a warning is logged once above 1 mm); elsewhere 0"},
-    {"ctrl.phase", "1", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_data, phase_out),
+    {"ctrl.phase", "1", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_vars, phase_out),
      "Control law: 0 = eq. (25) individual, 1 = phase I, 2 = phase II"},
-    {"ctrl.duration", "s", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_data, duration_out),
+    {"ctrl.duration", "s", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_vars, duration_out),
      "Path duration in effect"},
-    {"ctrl.t0", "s", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_data, t0_out),
+    {"ctrl.t0", "s", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_vars, t0_out),
      "Start time: the first communication point, where the start is latched"},
-    {"ctrl.started", "1", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_data, started_out),
+    {"ctrl.started", "1", NULL, FMU_DISCRETE, 0, 0, offsetof(ctl_vars, started_out),
      "1 when the outputs use the start latched at ctrl.t0 (from the first communication "
      "point on, Initialization Mode included), else 0"},
     {.name = "ctrl.effort_ratio", .unit = "1", .variability = FMU_CONTINUOUS,
-     .deps_rac = D_TAU_RAC, .deps_to = D_TAU_TO, .offset = offsetof(ctl_data, effort_ratio),
+     .deps_rac = D_TAU_RAC, .deps_to = D_TAU_TO, .offset = offsetof(ctl_vars, effort_ratio),
      .description = "max_i |tau_i| / effort limit_i over the joints with a URDF <limit effort> "
                     "(0 if none has one): above 1 the command exceeds the joint's effort (a "
                     "warning is logged once)"},
     {.name = "ctrl.velocity_ratio", .unit = "1", .variability = FMU_CONTINUOUS,
-     .deps_rac = D(IN_QD), .deps_to = D(IN_QD), .offset = offsetof(ctl_data, velocity_ratio),
+     .deps_rac = D(IN_QD), .deps_to = D(IN_QD), .offset = offsetof(ctl_vars, velocity_ratio),
      .description = "max_i |qd_i| / velocity limit_i over the joints with a URDF <limit "
                     "velocity> (0 if none has one; a warning is logged once above 1)"},
     {.name = "ctrl.singular_time", .unit = "s", .variability = FMU_CONTINUOUS,
-     .deps_rac = D_JSTAR_RAC, .deps_to = D_JSTAR_TO, .offset = offsetof(ctl_data, singular_time),
+     .deps_rac = D_JSTAR_RAC, .deps_to = D_JSTAR_TO, .offset = offsetof(ctl_vars, singular_time),
      .description = "How long ctrl.dls_active has been 1 without a break (0 when it is 0); a "
                     "warning is logged once it reaches diag.singular_after"},
 };
@@ -188,7 +188,7 @@ static const ctl_scalar_output SCALAR_OUTPUTS[] = {
 /* ---- variables ------------------------------------------------------------------------------ */
 
 /* Start values: parameters from the scenario, inputs at the scenario's initial state. */
-static void set_start_values(ctl_data *d, const ctl_variant *variant) {
+static void set_start_values(ctl_vars *d, const ctl_variant *variant) {
   const scn_defaults *scn = &SCN_DEFAULTS;
   const cl_params dp = cl_params_default();
   d->phase = variant->has_phase ? variant->default_phase : 0;
@@ -248,7 +248,7 @@ static const ctl_input INPUTS[IN_COUNT] = {
 
 /* Add the inputs; their value references and sizes into `in`. */
 static void add_inputs(fmu_instance *inst, const char *const *jn, ctl_inputs *in) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   double *const values[IN_COUNT] = {d->base_r,   d->base_quat,   d->base_v,     d->base_w,
                                     d->q,        d->qd,          d->target_r,   d->target_quat,
                                     d->grasp_r[0], d->grasp_r[1]};
@@ -265,7 +265,7 @@ static void add_inputs(fmu_instance *inst, const char *const *jn, ctl_inputs *in
 
 /* The parameters (the law's own only where it has them). */
 static void add_parameters(fmu_instance *inst, const ctl_variant *variant) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   const int to = variant->law == CTL_LAW_TORQUE_OPTIMAL;
   if (variant->has_phase)
     fmu_var_add(inst, "phase", FMU_INTEGER, FMU_PARAMETER, FMU_FIXED, NULL, NULL,
@@ -327,7 +327,7 @@ static void add_parameters(fmu_instance *inst, const ctl_variant *variant) {
 
 /* The parameters of the divergence diagnostics. */
 static void add_diagnostic_parameters(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "s", NULL,
                    "A task singular (ctrl.dls_active = 1) without a break for this long is "
                    "logged as a warning, once, with the time and sigma_min(J*)",
@@ -337,7 +337,7 @@ static void add_diagnostic_parameters(fmu_instance *inst) {
 /* The outputs, at each communication point from the inputs there, each with the inputs it
  * depends on directly. */
 static void add_outputs(fmu_instance *inst, const char *const *jn, const ctl_inputs *in) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   int k, vr;
   vr = fmu_var_add_real_array(inst, "tau", d->n, FMU_OUTPUT, FMU_CONTINUOUS, "N.m", NULL,
@@ -378,7 +378,7 @@ static void add_outputs(fmu_instance *inst, const char *const *jn, const ctl_inp
 }
 
 int ctl_build(fmu_instance *inst, const char *resource_dir, const ctl_variant *variant) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   char path[1200], err[256];
   const char *jn[RBD_MAX_DOF];
   ctl_inputs in;
@@ -432,7 +432,7 @@ static int check_finite_param(fmu_instance *inst, const char *name, const double
 /* model.urdf given: load it into d->joined (free until phase II), check its joint count against
  * the variables built from resources/robot.urdf, then adopt it as the controller's model. */
 static int adopt_model_urdf(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   char err[256];
   int i;
   if (rbd_model_load_urdf(&d->joined, d->model_urdf, err, sizeof err) != 0) {
@@ -465,7 +465,7 @@ static int adopt_model_urdf(fmu_instance *inst) {
  * when it is empty; read again only when model.urdf changed since the last read (it is a fixed
  * parameter, but Initialization Mode may evaluate the outputs before its last set). */
 static int select_model(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   char path[1200], err[256];
   if (strcmp(d->model_urdf, d->robot_urdf) == 0) return 0;
   if (d->robot_urdf[0] != '\0') {
@@ -484,7 +484,7 @@ static int select_model(fmu_instance *inst) {
 
 /* The frames and bodies of hand1.link and hand2.link in the controller's model. */
 static int find_hands(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   int k;
   for (k = 0; k < 2; ++k) {
     d->hand_frame[k] = rbd_model_find_link(&d->robot, d->hand_link[k], &d->hand_body[k]);
@@ -506,7 +506,7 @@ static int find_hands(fmu_instance *inst) {
 /* The law's task rows against the joints (eq. 25: square; eqs. 26-32: 12 rows, m <= n) and the
  * phase of the torque-optimal law. */
 static int check_law(fmu_instance *inst) {
-  const ctl_data *d = (const ctl_data *)inst->data;
+  const ctl_vars *d = (const ctl_vars *)inst->vars;
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   const int rows = to ? 12 : 15;
   if (d->n < rows || (!to && d->n != rows)) {
@@ -526,7 +526,7 @@ static int check_law(fmu_instance *inst) {
 
 /* Every Real parameter finite, and kp, kd >= 0. */
 static int check_finite_and_gains(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   if (check_finite_param(inst, "kp", &d->kp, 1) || check_finite_param(inst, "kd", &d->kd, 1) ||
       check_finite_param(inst, "duration", &d->duration, 1) ||
       check_finite_param(inst, "goal1.r", d->goal[0], 3) ||
@@ -549,7 +549,7 @@ static int check_finite_and_gains(fmu_instance *inst) {
 /* The duration in effect (d->T) positive, the damped least-squares and null-space damping
  * parameters in range, and the phase-II target's mass and size positive. */
 static int check_ranges(fmu_instance *inst) {
-  const ctl_data *d = (const ctl_data *)inst->data;
+  const ctl_vars *d = (const ctl_vars *)inst->vars;
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   if (!(d->T > 0.0)) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "duration must be > 0%s, got %g",
@@ -583,7 +583,7 @@ static int check_ranges(fmu_instance *inst) {
 /* The parameters in effect: the controller's model, the hands, the law, the gains and ranges,
  * the duration d->T (errors logged with the parameter's name). */
 static int apply_parameters(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   if (select_model(inst) != 0 || find_hands(inst) != 0 || check_law(inst) != 0 ||
       check_finite_and_gains(inst) != 0)
@@ -597,7 +597,7 @@ static int apply_parameters(fmu_instance *inst) {
 }
 
 fmi2Status ctl_exit_initialization(fmu_instance *inst) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   if (apply_parameters(inst) != 0) return fmi2Error;
   d->started = 0;
@@ -630,7 +630,7 @@ static int check_input(fmu_instance *inst, double t, const char *name, const dou
 }
 
 static int check_inputs(fmu_instance *inst, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   return check_input(inst, t, "base.r", d->base_r, 3) ||
          check_input(inst, t, "base.quat", d->base_quat, 4) ||
          check_input(inst, t, "base.v", d->base_v, 3) ||
@@ -645,7 +645,7 @@ static int check_inputs(fmu_instance *inst, double t) {
 /* Phase II's latch: the target's pose on hand 1's body (measured target pose, own FK), its
  * inertia merged into that body, and arm 2's grasp point on it. Needs rbd_fk of d->robot. */
 static int latch_target(fmu_instance *inst, ctl_runtime *rt, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   const int b = d->hand_body[0];
   double tq[4], tR[9];
   rbd_inertia box;
@@ -684,7 +684,7 @@ static fmi2Status cl_fail(fmu_instance *inst, double t, const char *what, int rc
 /* The inputs finite, the base quaternion normalised into bq, and the full velocity
  * u = (base.v, base.w, qd) into rt->u. */
 static int measured_state(fmu_instance *inst, double t, double bq[4]) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   if (check_inputs(inst, t)) return -1;
   if (q4_normalize(d->base_quat, bq) != 0) {
@@ -702,7 +702,7 @@ static int measured_state(fmu_instance *inst, double t, double bq[4]) {
  * both hands' poses (rt->R_hand, d->hand_r) and point tasks, J_omega and its bias (eq. 19), and
  * the base attitude rt->R_base. */
 static int robot_quantities(fmu_instance *inst, double t, const rbd_model *m, const double bq[4]) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   int k;
   rbd_fk(m, &rt->rd, d->base_r, bq, d->q);
@@ -728,7 +728,7 @@ static int robot_quantities(fmu_instance *inst, double t, const rbd_model *m, co
  * point task (J_T*^1' of eq. 32); then the check that the target really is held (the model
  * assumes it moves with hand 1's body): d->target_slip, one warning above CTL_SLIP_WARN. */
 static void held_target_task(fmu_instance *inst, double t, const rbd_model *m) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const int b = d->hand_body[0];
   double tc[3];
@@ -749,7 +749,7 @@ static void held_target_task(fmu_instance *inst, double t, const rbd_model *m) {
  * orientations, the base attitude and, in phase II, e and e_dot become the start of the
  * reference paths (tentatively until the first step commits them). */
 static void latch_start(fmu_instance *inst, double t, int phase2) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   int k, i;
   d->t0 = t;
@@ -769,7 +769,7 @@ static void latch_start(fmu_instance *inst, double t, int phase2) {
 
 /* The latch, committed by the first step, in the log. */
 static void log_latch(fmu_instance *inst) {
-  const ctl_data *d = (const ctl_data *)inst->data;
+  const ctl_vars *d = (const ctl_vars *)inst->vars;
   fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
           "t=%g: start latched: hand 1 at (%g, %g, %g) m, hand 2 at (%g, %g, %g) m", d->t0,
           d->x0[0][0], d->x0[0][1], d->x0[0][2], d->x0[1][0], d->x0[1][1], d->x0[1][2]);
@@ -784,7 +784,7 @@ static void log_latch(fmu_instance *inst) {
 /* Hand k's blocks (eq. 22): position on its straight-line quintic path (J_T*^k) and orientation
  * held (J_R*^k), with their errors and distance diagnostics. */
 static fmi2Status hand_blocks(fmu_instance *inst, double t, int k, double tau_t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const int n = d->n;
   const ctl_block lin = k == 0 ? CTL_TB_H1_LIN : CTL_TB_H2_LIN;
@@ -816,7 +816,7 @@ static fmi2Status hand_blocks(fmu_instance *inst, double t, int k, double tau_t)
 
 /* The base attitude block (eq. 19, J_omega): held at the start. */
 static fmi2Status base_block(fmu_instance *inst, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const double zero3[3] = {0.0, 0.0, 0.0};
   double eB[3];
@@ -831,7 +831,7 @@ static fmi2Status base_block(fmu_instance *inst, double t) {
 /* Phase II's e block (eq. 32): e = p_t - p_hand2 on the general quintic from the latched e,
  * e_dot to 0, J* = J_T*^1' - J_T*^2. */
 static fmi2Status e_block(fmu_instance *inst, double t, double tau_t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   double ed[3], edd[3], eddd[3], edot[3], ee[3], bias[3];
   double *Je = rt->blkJ[CTL_TB_E];
@@ -852,7 +852,7 @@ static fmi2Status e_block(fmu_instance *inst, double t, double tau_t) {
 }
 
 /* Outside phase II: e = grasp2.r - p_hand2 as a diagnostic only, its block zero. */
-static void e_diagnostic(ctl_data *d, ctl_runtime *rt) {
+static void e_diagnostic(ctl_vars *d, ctl_runtime *rt) {
   int i;
   for (i = 0; i < 3; ++i) d->e[i] = d->grasp_r[1][i] - d->hand_r[1][i];
   memcpy(d->e_d, d->e, sizeof d->e);
@@ -865,7 +865,7 @@ static void e_diagnostic(ctl_data *d, ctl_runtime *rt) {
  * committed it yet, compute the robot quantities with the controller's model and every task
  * block the current law and phase need. */
 static fmi2Status prepare_outputs(fmu_instance *inst, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const int phase2 = d->law == CTL_LAW_TORQUE_OPTIMAL && d->phase == 2;
   const rbd_model *m;
@@ -897,7 +897,7 @@ static fmi2Status prepare_outputs(fmu_instance *inst, double t) {
 /* Stack the given blocks (3 rows each) into rt->Jstack (3*nblocks x n) and rt->bstack; returns
  * the row count. */
 static int stack_blocks(fmu_instance *inst, const ctl_block *blocks, int nblocks) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const int n = d->n;
   int k;
@@ -914,7 +914,7 @@ static int stack_blocks(fmu_instance *inst, const ctl_block *blocks, int nblocks
  * solution (eqs. 26-31, or eq. 32 in phase II) for torque_optimal_controller. phidd and tau into
  * rt->phidd, rt->tau. */
 static fmi2Status solve_law(fmu_instance *inst, double t, int m, cl_diag *diag) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   ctl_runtime *rt = (ctl_runtime *)inst->runtime;
   const cl_params p = ctl_params(d);
   int rc;
@@ -946,7 +946,7 @@ static fmi2Status solve_law(fmu_instance *inst, double t, int m, cl_diag *diag) 
 }
 
 /* Copy tau and the solver's diagnostics to the outputs. */
-static void finish_outputs(ctl_data *d, const double *tau, const cl_diag *diag) {
+static void finish_outputs(ctl_vars *d, const double *tau, const cl_diag *diag) {
   memcpy(d->tau, tau, (size_t)d->n * sizeof(double));
   d->tau_norm = diag->tau_norm;
   d->sigma_min = diag->sigma_min;
@@ -960,7 +960,7 @@ static void finish_outputs(ctl_data *d, const double *tau, const cl_diag *diag) 
 
 /* max_i |v_i| / limit_i over the joints whose limit (effort: 0, velocity: 1) is stated, and the
  * joint where it is reached (-1 if none has a limit). */
-static double limit_ratio(const ctl_data *d, const double *v, int velocity, int *joint) {
+static double limit_ratio(const ctl_vars *d, const double *v, int velocity, int *joint) {
   double worst = 0.0;
   int i;
   *joint = -1;
@@ -977,7 +977,7 @@ static double limit_ratio(const ctl_data *d, const double *v, int velocity, int 
 
 /* ctrl.effort_ratio and ctrl.velocity_ratio; a warning the first time either exceeds 1. */
 static void watch_limits(fmu_instance *inst, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   int j;
   d->effort_ratio = limit_ratio(d, d->tau, 0, &j);
   if (d->effort_ratio > 1.0 && !d->effort_warned) {
@@ -1000,7 +1000,7 @@ static void watch_limits(fmu_instance *inst, double t) {
 
 /* ctrl.singular_time; a warning once the task has stayed singular for diag.singular_after. */
 static void watch_singularity(fmu_instance *inst, double t) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   if (d->dls_active == 0.0) {
     d->singular_since = -1.0;
     d->singular_time = 0.0;
@@ -1029,14 +1029,14 @@ fmi2Status ctl_evaluate(fmu_instance *inst, const ctl_block *blocks, int nblocks
   if (s > fmi2Warning) return s;
   s = solve_law(inst, t, stack_blocks(inst, blocks, nblocks), &diag);
   if (s != fmi2OK) return s;
-  finish_outputs((ctl_data *)inst->data, rt->tau, &diag);
+  finish_outputs((ctl_vars *)inst->vars, rt->tau, &diag);
   watch_limits(inst, t);
   watch_singularity(inst, t);
   return fmi2OK;
 }
 
 fmi2Status ctl_do_step(fmu_instance *inst, double t, double h) {
-  ctl_data *d = (ctl_data *)inst->data;
+  ctl_vars *d = (ctl_vars *)inst->vars;
   fmi2Status s;
   (void)t;
   (void)h;
@@ -1051,7 +1051,7 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h) {
 /* ---- restoring a saved state ------------------------------------------------------------------ */
 
 /* What a restored state holds beyond the variables (the layer checks the generic kinds). */
-#define CTL_FIELD(f, kind) FMU_STATE_FIELD(ctl_data, f, kind)
+#define CTL_FIELD(f, kind) FMU_STATE_FIELD(ctl_vars, f, kind)
 const fmu_state_field ctl_state_fields[] = {
     CTL_FIELD(robot, FMU_FIELD_MODEL),         CTL_FIELD(joined, FMU_FIELD_MODEL),
     CTL_FIELD(n, FMU_FIELD_FIXED),             CTL_FIELD(law, FMU_FIELD_FIXED),
@@ -1070,7 +1070,7 @@ const fmu_state_field ctl_state_fields[] = {
 /* The controller's robot model: the one of resources/robot.urdf byte for byte while model.urdf
  * is not in effect, else a consistent model with this FMU's joint count; the scratch / phase-II
  * model consistent, and of the same tree while in use. */
-static int models_ok(const ctl_data *d, const ctl_data *built, char *why, size_t size) {
+static int models_ok(const ctl_vars *d, const ctl_vars *built, char *why, size_t size) {
   char msg[200] = "";
   if (d->robot_urdf[0] == '\0' ? memcmp(&d->robot, &built->robot, sizeof d->robot) != 0
                                : rbd_model_validate(&d->robot, msg, sizeof msg) != 0 ||
@@ -1084,7 +1084,7 @@ static int models_ok(const ctl_data *d, const ctl_data *built, char *why, size_t
 }
 
 /* The hands: frames of the robot and the bodies they are on. */
-static int hands_ok(const ctl_data *d, char *why, size_t size) {
+static int hands_ok(const ctl_vars *d, char *why, size_t size) {
   int k;
   for (k = 0; k < 2; ++k)
     if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
@@ -1095,7 +1095,7 @@ static int hands_ok(const ctl_data *d, char *why, size_t size) {
 }
 
 /* After ExitInitializationMode: what apply_parameters checked still holds. */
-static int initialised_ok(const ctl_data *d, char *why, size_t size) {
+static int initialised_ok(const ctl_vars *d, char *why, size_t size) {
   const int to = d->law == CTL_LAW_TORQUE_OPTIMAL;
   if (to ? d->phase != 1 && d->phase != 2 : d->phase != 0)
     return snprintf(why, size, "phase = %d is not a phase of this controller", d->phase), -1;
@@ -1112,8 +1112,8 @@ static int initialised_ok(const ctl_data *d, char *why, size_t size) {
 
 int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                        size_t size) {
-  const ctl_data *d = (const ctl_data *)data;
-  const ctl_data *built = (const ctl_data *)inst->data_at_start;
+  const ctl_vars *d = (const ctl_vars *)data;
+  const ctl_vars *built = (const ctl_vars *)inst->vars_at_start;
   if (models_ok(d, built, why, size) != 0 || hands_ok(d, why, size) != 0) return -1;
   if ((mode & FMU_INITIALISED_STATES) && initialised_ok(d, why, size) != 0) return -1;
   return 0;

@@ -113,7 +113,7 @@ typedef struct {
   double effort_ratio;    /* max_i |tau_i| / effort limit_i over the joints with a URDF limit */
   double velocity_ratio;  /* max_i |qd_i| / velocity limit_i */
   double singular_time;   /* how long damped least squares has been active without a break */
-} ctl_data;
+} ctl_vars;
 
 /* Non-copyable scratch (no state between steps): created at instantiation. */
 typedef struct {
@@ -158,14 +158,14 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
  * FMU; once initialised the parameters in their ranges. */
 int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                        size_t size);
-/* The fields of ctl_data that are not variables (fmu_model_def.state_fields). */
+/* The fields of ctl_vars that are not variables (fmu_model_def.state_fields). */
 extern const fmu_state_field ctl_state_fields[];
 
 /* The fmu_model_def of a controller FMU: the names from its config.h, its variable-table
  * capacity, its build and update_outputs; the data, runtime, initialisation and step are the
  * shared ones. */
 #define CTL_MODEL_DEF(identifier, name, description, version, max_vars, build, update_outputs)  \
-  {(identifier), (name), (description), (version), {NULL, NULL, NULL, NULL}, sizeof(ctl_data), \
+  {(identifier), (name), (description), (version), {NULL, NULL, NULL, NULL}, sizeof(ctl_vars), \
    (max_vars), (build), ctl_runtime_create, ctl_runtime_free, ctl_exit_initialization,        \
    ctl_do_step, (update_outputs), NULL, ctl_validate_state, ctl_state_fields}
 

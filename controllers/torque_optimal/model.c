@@ -22,7 +22,7 @@ static int build(fmu_instance *inst, const char *resource_dir) {
 
 /* tau and the diagnostics at the communication point, from the inputs there. */
 static fmi2Status update_outputs(fmu_instance *inst) {
-  const ctl_data *d = (const ctl_data *)inst->data;
+  const ctl_vars *d = (const ctl_vars *)inst->vars;
   return ctl_evaluate(inst, d->phase == 2 ? PHASE2_BLOCKS : PHASE1_BLOCKS, 4);
 }
 

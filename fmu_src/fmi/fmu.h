@@ -15,7 +15,8 @@
  * generated description, so it is never typed anywhere, and an FMU whose resources no longer
  * match its modelDescription.xml refuses to instantiate.
  *
- * Model data is plain data (no pointers into itself), so FMU state get/set/serialise is a copy.
+ * Model variables (inst->vars) are plain data (no pointers into itself), so FMU state
+ * get/set/serialise is a copy.
  * Anything that cannot be copied (solver memory) lives in the model's "runtime", created and
  * freed by callbacks; a model must be able to continue from any copied state with a fresh runtime.
  * A state to be restored is validated before it is copied in: the layer checks its header (clock,
@@ -97,7 +98,7 @@ typedef struct {
   fmu_field_kind kind;
 } fmu_state_field;
 
-/* A table entry for field f of struct type T: FMU_STATE_FIELD(plant_data, x, FMU_FIELD_DOUBLES). */
+/* A table entry for field f of struct type T: FMU_STATE_FIELD(plant_vars, x, FMU_FIELD_DOUBLES). */
 #define FMU_STATE_FIELD(T, f, kind) {#f, offsetof(T, f), sizeof(((T *)0)->f), (kind)}
 
 typedef struct {
@@ -106,9 +107,9 @@ typedef struct {
   const char *description;
   const char *version;
   const char *log_categories_extra[4];  /* model-specific log categories, NULL-terminated */
-  size_t data_size;               /* sizeof the model's plain-data struct */
+  size_t vars_size;               /* sizeof the model's plain-data struct */
   int max_vars;                   /* capacity of the variable table */
-  /* Build the variable table and set every start value in inst->data. resource_dir is a local
+  /* Build the variable table and set every start value in inst->vars. resource_dir is a local
    * path (no file:// prefix) ending in '/'. Return 0, or non-zero after fmu_log()ing why. */
   int (*build)(struct fmu_instance *inst, const char *resource_dir);
   /* Create / free the non-copyable runtime (solver memory). Optional. */
@@ -122,12 +123,12 @@ typedef struct {
    * step). An error (logged by the model) fails that get and puts the instance in the Error
    * state, as a failed step does. */
   fmi2Status (*update_outputs)(struct fmu_instance *inst);
-  /* Called after a set-FMU-state/deserialise replaced inst->data. Optional. */
+  /* Called after a set-FMU-state/deserialise replaced inst->vars. Optional. */
   void (*state_restored)(struct fmu_instance *inst);
-  /* Check a candidate for inst->data -- a state being restored (SetFMUstate, DeSerializeFMUstate),
+  /* Check a candidate for inst->vars -- a state being restored (SetFMUstate, DeSerializeFMUstate),
    * not yet copied in -- before anything of it is used: every count, index and flag the model
    * follows, and every number that is not in the variable table, against the instance's model as
-   * built (inst->data_at_start). mode is the fmu_state the instance will be in (parameters are
+   * built (inst->vars_at_start). mode is the fmu_state the instance will be in (parameters are
    * checked at ExitInitializationMode, so their ranges hold only after it). The layer has
    * already checked the header, the table's variables (Reals finite, Booleans 0 or 1, Strings
    * NUL-terminated) and the generic state_fields. Return 0, or non-zero with the field and the
@@ -183,8 +184,8 @@ typedef struct fmu_instance {
   int outputs_dirty;
   int standalone;          /* 1 in fmu_mdgen: no importer callbacks */
   fmu_vartable vt;
-  void *data;              /* the model's plain data (def->data_size bytes) */
-  void *data_at_start;     /* copy taken after build, for fmi2Reset */
+  void *vars;              /* the model's variables and state, plain data (def->vars_size bytes) */
+  void *vars_at_start;     /* copy taken after build, for fmi2Reset */
   void *runtime;           /* the model's non-copyable runtime */
   char resource_dir[1024];
 } fmu_instance;
@@ -210,7 +211,7 @@ fmi2Status fmu_error(fmu_instance *inst, const char *fname, const char *fmt, ...
 void *fmu_calloc(fmu_instance *inst, size_t n, size_t size);
 void fmu_free(fmu_instance *inst, void *p);
 
-/* Add a variable whose value lives at `value` (a field of inst->data). Returns its value
+/* Add a variable whose value lives at `value` (a field of inst->vars). Returns its value
  * reference, or -1 when the table is full (the build then fails with a message). */
 int fmu_var_add(fmu_instance *inst, const char *name, fmu_type type, fmu_causality causality,
                 fmu_variability variability, const char *unit, const char *display_unit,

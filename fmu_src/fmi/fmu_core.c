@@ -58,8 +58,8 @@ void fmu_core_instance_free(fmu_instance *inst) {
   fmu_free(inst, inst->vt.vars);
   fmu_free(inst, inst->vt.arena);
   fmu_free(inst, inst->vt.dep_pool);
-  fmu_free(inst, inst->data);
-  fmu_free(inst, inst->data_at_start);
+  fmu_free(inst, inst->vars);
+  fmu_free(inst, inst->vars_at_start);
   fmu_free(inst, inst->instance_name);
   fmu_free(inst, inst);
 }
@@ -111,10 +111,10 @@ fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
   inst->vt.arena = (char *)fmu_calloc(inst, inst->vt.arena_size, 1);
   inst->vt.dep_pool =
       (fmi2ValueReference *)fmu_calloc(inst, (size_t)inst->vt.dep_capacity, sizeof(fmi2ValueReference));
-  inst->data = fmu_calloc(inst, 1, def->data_size);
-  inst->data_at_start = fmu_calloc(inst, 1, def->data_size);
+  inst->vars = fmu_calloc(inst, 1, def->vars_size);
+  inst->vars_at_start = fmu_calloc(inst, 1, def->vars_size);
   if (!inst->instance_name || !inst->vt.vars || !inst->vt.arena || !inst->vt.dep_pool ||
-      !inst->data || !inst->data_at_start) {
+      !inst->vars || !inst->vars_at_start) {
     fmu_error(inst, NULL, "out of memory while instantiating");
     fmu_core_instance_free(inst);
     return NULL;
@@ -135,7 +135,7 @@ fmu_instance *fmu_core_instance_new(const fmu_instance *proto, const char *name,
     fmu_derive_guid3(inst, inst->guid);
   else
     fmu_derive_guid(inst, inst->guid);
-  memcpy(inst->data_at_start, inst->data, def->data_size);
+  memcpy(inst->vars_at_start, inst->vars, def->vars_size);
   if (def->runtime_create && def->runtime_create(inst) != 0) {
     fmu_error(inst, NULL, "could not create the solver runtime");
     fmu_core_instance_free(inst);
@@ -235,7 +235,7 @@ fmi2Status fmu_core_terminate(fmu_instance *inst) {
 }
 
 fmi2Status fmu_core_reset(fmu_instance *inst) {
-  memcpy(inst->data, inst->data_at_start, inst->def->data_size);
+  memcpy(inst->vars, inst->vars_at_start, inst->def->vars_size);
   if (inst->def->state_restored) inst->def->state_restored(inst);
   inst->time = 0.0;
   inst->start_time = 0.0;
@@ -291,7 +291,7 @@ static fmi2Status check_settable(fmu_instance *inst, const fmu_var *v, unsigned 
 }
 
 static void *value_ptr(fmu_instance *inst, unsigned vr) {
-  return (char *)inst->data + inst->vt.vars[vr].offset;
+  return (char *)inst->vars + inst->vt.vars[vr].offset;
 }
 
 /* The outputs after a set or a step, recomputed once before the next get (Initialization Mode
@@ -391,7 +391,7 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
 
 typedef struct {
   fmu_state_header h;
-  /* followed by data_size bytes of model data */
+  /* followed by vars_size bytes of model data */
 } fmu_saved_state;
 
 static unsigned char *saved_data(fmu_saved_state *s) { return (unsigned char *)(s + 1); }
@@ -400,14 +400,14 @@ static const unsigned char *saved_data_c(const fmu_saved_state *s) {
 }
 
 static size_t saved_size(const fmu_instance *inst) {
-  return sizeof(fmu_saved_state) + inst->def->data_size;
+  return sizeof(fmu_saved_state) + inst->def->vars_size;
 }
 
 fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fname) {
   fmu_saved_state *s;
   if (!state) return fmu_error(inst, fname, "FMUstate is NULL");
   s = (fmu_saved_state *)*state;
-  if (s && (s->h.magic != FMU_STATE_MAGIC || s->h.data_size != inst->def->data_size))
+  if (s && (s->h.magic != FMU_STATE_MAGIC || s->h.vars_size != inst->def->vars_size))
     return fmu_error(inst, fname, "*FMUstate is not a state of this FMU (pass NULL for a new one)");
   if (!s) {
     s = (fmu_saved_state *)fmu_calloc(inst, 1, saved_size(inst));
@@ -416,7 +416,7 @@ fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fnam
   memset(&s->h, 0, sizeof s->h);
   s->h.magic = FMU_STATE_MAGIC;
   memcpy(s->h.guid, inst->guid, sizeof s->h.guid);
-  s->h.data_size = inst->def->data_size;
+  s->h.vars_size = inst->def->vars_size;
   s->h.time = inst->time;
   s->h.start_time = inst->start_time;
   s->h.stop_time = inst->stop_time_defined ? inst->stop_time : 0.0;
@@ -424,14 +424,14 @@ fmi2Status fmu_core_get_state(fmu_instance *inst, void **state, const char *fnam
   s->h.fsm_state = (int32_t)inst->state;
   s->h.stop_time_defined = inst->stop_time_defined;
   s->h.tolerance_defined = inst->tolerance_defined;
-  memcpy(saved_data(s), inst->data, inst->def->data_size);
+  memcpy(saved_data(s), inst->vars, inst->def->vars_size);
   *state = s;
   return fmi2OK;
 }
 
 /* The identity of a saved state: this FMU's magic, size and GUID. */
 static int same_fmu(const fmu_instance *inst, const fmu_state_header *h) {
-  return h->magic == FMU_STATE_MAGIC && h->data_size == inst->def->data_size &&
+  return h->magic == FMU_STATE_MAGIC && h->vars_size == inst->def->vars_size &&
          memcmp(h->guid, inst->guid, sizeof h->guid) == 0;
 }
 
@@ -504,7 +504,7 @@ static int check_variables(const fmu_instance *inst, const unsigned char *data, 
 /* The model's state_fields of the kinds the layer checks. */
 static int check_fields(const fmu_instance *inst, const unsigned char *data, char *why, size_t n) {
   const fmu_state_field *f;
-  const unsigned char *built = (const unsigned char *)inst->data_at_start;
+  const unsigned char *built = (const unsigned char *)inst->vars_at_start;
   for (f = inst->def->state_fields; f && f->name; ++f) {
     const unsigned char *p = data + f->offset;
     size_t i;
@@ -562,7 +562,7 @@ static int valid_candidate(fmu_instance *inst, const fmu_saved_state *s, const c
 fmi2Status fmu_core_set_state(fmu_instance *inst, void *state, const char *fname) {
   fmu_saved_state *s = (fmu_saved_state *)state;
   if (!valid_candidate(inst, s, fname)) return fmi2Error;
-  memcpy(inst->data, saved_data(s), inst->def->data_size);
+  memcpy(inst->vars, saved_data(s), inst->def->vars_size);
   inst->time = s->h.time;
   inst->start_time = s->h.start_time;
   inst->stop_time = s->h.stop_time;

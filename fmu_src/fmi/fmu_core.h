@@ -89,7 +89,7 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
                                const void *value, fmu_type type, size_t elem, long time_vr,
                                const char *fname);
 
-/* The serialized FMU state: this header, then the model's data_size bytes of plain data. It
+/* The serialized FMU state: this header, then the model's vars_size bytes of plain data. It
  * holds the instance's clock, mode and experiment: every setting that is not in the model's data
  * (the debug-logging settings are the importer's, not the simulation's, and are not saved). An
  * undefined stop time or tolerance is saved as 0. */
@@ -97,7 +97,7 @@ fmi2Status fmu_core_set_values(fmu_instance *inst, const unsigned vr[], size_t n
 typedef struct {
   uint64_t magic;
   char guid[64];
-  uint64_t data_size;
+  uint64_t vars_size;
   double time, start_time, stop_time, tolerance;
   int32_t fsm_state, stop_time_defined, tolerance_defined, reserved; /* reserved: 0 */
 } fmu_state_header;

@@ -177,7 +177,7 @@ static void write_type_attrs(writer *w, const fmu_var *v, const char *value) {
 
 static void write_variable(writer *w, const fmu_instance *inst, int vr) {
   const fmu_var *v = &inst->vt.vars[vr];
-  const char *value = (const char *)inst->data + v->offset;
+  const char *value = (const char *)inst->vars + v->offset;
   w_str(w, "    <ScalarVariable");
   write_common_attrs(w, v, vr);
   w_str(w, ">\n      ");
@@ -275,7 +275,7 @@ static void write_structure(writer *w, const fmu_instance *inst, const structure
 /* The same variable as write_variable in FMI 3.0 form: <Float64|Int32|Boolean|String .../>. */
 static void write_variable3(writer *w, const fmu_instance *inst, int vr) {
   const fmu_var *v = &inst->vt.vars[vr];
-  const char *value = (const char *)inst->data + v->offset;
+  const char *value = (const char *)inst->vars + v->offset;
   static const char *const elem[] = {"Float64", "Int32", "Boolean", "String"};
   w_fmt(w, "    <%s", elem[v->type]);
   write_common_attrs(w, v, vr);

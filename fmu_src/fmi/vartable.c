@@ -115,7 +115,7 @@ int fmu_var_add(fmu_instance *inst, const char *name, fmu_type type, fmu_causali
                 const char *description, void *value) {
   fmu_vartable *vt = &inst->vt;
   fmu_var *v;
-  const char *base = (const char *)inst->data;
+  const char *base = (const char *)inst->vars;
   const char *at = (const char *)value;
   if (vt->nvars >= vt->capacity) {
     vt->overflow = 1;
@@ -123,7 +123,7 @@ int fmu_var_add(fmu_instance *inst, const char *name, fmu_type type, fmu_causali
               name);
     return -1;
   }
-  if (at < base || at >= base + inst->def->data_size) {
+  if (at < base || at >= base + inst->def->vars_size) {
     fmu_error(inst, NULL, "variable '%s' does not point into the model data", name);
     vt->overflow = 1;
     return -1;

@@ -69,7 +69,7 @@ typedef struct {
   double joint_r[RBD_MAX_DOF][3];  /* joint positions (body frame origins), for drawing */
   int captured_out;
   double P[3], L[3], com[3], ke, power, e_abs, tau_sq, work;
-} plant_data;
+} plant_vars;
 
 typedef struct {
   SUNContext ctx;
@@ -102,12 +102,12 @@ static void quat_rate(const double q[4], const double w[3], double qd[4]) {
   qd[3] = 0.5 * (w[0] * q[2] - w[1] * q[1] + w[2] * q[0]);
 }
 
-static const rbd_model *active_model(const plant_data *d) {
+static const rbd_model *active_model(const plant_vars *d) {
   return d->captured ? &d->joined : &d->robot;
 }
 
 /* Positions and velocities of the active model's bodies at the state d->x, into rt->rd. */
-static const rbd_model *state_kinematics(const plant_data *d, plant_runtime *rt) {
+static const rbd_model *state_kinematics(const plant_vars *d, plant_runtime *rt) {
   const rbd_model *m = active_model(d);
   rbd_fk(m, &rt->rd, d->x + IX_R0, d->x + IX_Q0, d->x + IX_PHI);
   rbd_fk_vel(m, &rt->rd, d->x + IX_U(d->n));
@@ -115,7 +115,7 @@ static const rbd_model *state_kinematics(const plant_data *d, plant_runtime *rt)
 }
 
 /* Angular momentum I_w w of the target with orientation R and angular velocity w. */
-static void target_angular_momentum(const plant_data *d, const double R[9], const double w[3],
+static void target_angular_momentum(const plant_vars *d, const double R[9], const double w[3],
                                     double L[3]) {
   double Iw[9];
   m3_congruence_sym(R, d->target_inertia.I, Iw);
@@ -125,7 +125,7 @@ static void target_angular_momentum(const plant_data *d, const double R[9], cons
 /* ---- target ----------------------------------------------------------------------------- */
 
 /* Target pose and velocity, from its own states or (captured) from hand 1's body. */
-static void target_motion(const plant_data *d, plant_runtime *rt, const double *x, double R[9],
+static void target_motion(const plant_vars *d, plant_runtime *rt, const double *x, double R[9],
                           double p[3], double v[3], double w[3]) {
   const int n = d->n;
   if (!d->captured) {
@@ -157,7 +157,7 @@ static void target_motion(const plant_data *d, plant_runtime *rt, const double *
 
 static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
   plant_runtime *rt = (plant_runtime *)user;
-  plant_data *d = (plant_data *)rt->inst->data;
+  plant_vars *d = (plant_vars *)rt->inst->vars;
   const rbd_model *m = active_model(d);
   const int n = d->n;
   const double *x = N_VGetArrayPointer(yv);
@@ -222,7 +222,7 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
 /* ---- outputs ----------------------------------------------------------------------------- */
 
 static void compute_outputs(fmu_instance *inst) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const rbd_model *m = state_kinematics(d, rt);
   const int n = d->n;
@@ -311,7 +311,7 @@ static void robot_momentum_ref(fmu_instance *inst);
  * S^T M_s v- = M_robot u- + J_t^T [m v_t; I_w w_t] (J_t: Jacobian of the target's centre as a
  * point on hand 1's body). Linear and angular momentum are unchanged. */
 static int capture(fmu_instance *inst, double t) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const int n = d->n, nv = 6 + n, b = d->hand_body[0];
   double *x = d->x;
@@ -364,7 +364,7 @@ static int capture(fmu_instance *inst, double t) {
 
 /* Release: the target leaves hand 1 with the velocity of its frame; no impulse. */
 static void release(fmu_instance *inst, double t) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const int n = d->n;
   double tR[9], tp[3], tv[3], tw[3], q[4];
@@ -383,7 +383,7 @@ static void release(fmu_instance *inst, double t) {
 
 /* A rising edge of the grasp input captures the target, a falling edge releases it. */
 static int process_grasp_edge(fmu_instance *inst, double t) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   if (d->grasp && !d->captured) return capture(inst, t);
   if (!d->grasp && d->captured) release(inst, t);
   return 0;
@@ -398,7 +398,7 @@ static int process_grasp_edge(fmu_instance *inst, double t) {
  * metric (M^-1 M_b^T = [I; 0]). Its size, accumulated in solver.projection, is the integrator's
  * own momentum drift (about 1e-13 m/s, rad/s per step at the default tolerances). */
 static void robot_momentum_ref(fmu_instance *inst) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const rbd_model *m = state_kinematics(d, rt);
   const double *tx = d->x + IX_T(d->n);
@@ -411,7 +411,7 @@ static void robot_momentum_ref(fmu_instance *inst) {
 }
 
 static int project_invariants(fmu_instance *inst) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const rbd_model *m = active_model(d);
   const int n = d->n, nv = 6 + n;
@@ -459,7 +459,7 @@ static int project_invariants(fmu_instance *inst) {
 /* ---- FMI callbacks ----------------------------------------------------------------------- */
 
 static int build(fmu_instance *inst, const char *resource_dir) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   char path[1200], err[256];
   const char *jn[RBD_MAX_DOF];
   const scn_defaults *scn = &SCN_DEFAULTS;
@@ -663,7 +663,7 @@ static void cvode_err(int code, const char *module, const char *function, char *
 }
 
 static int runtime_create(fmu_instance *inst) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)fmu_calloc(inst, 1, sizeof *rt);
   if (!rt) return -1;
   inst->runtime = rt;
@@ -707,7 +707,7 @@ static int check_vec(fmu_instance *inst, int quiet, const char *name, const doub
 /* The hand frames and bodies from hand*.link, and the checks of the parameters. Returns 0, or -1
  * (logged unless quiet) if one is invalid. */
 static int check_parameters(fmu_instance *inst, int quiet) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   const int n = d->n;
   int k, i;
   for (k = 0; k < 2; ++k) {
@@ -759,7 +759,7 @@ static int check_parameters(fmu_instance *inst, int quiet) {
  * Initialization Mode). quiet: do not log invalid parameters (an output read in
  * Initialization Mode just shows zeros until they are valid). */
 static fmi2Status state_from_parameters(fmu_instance *inst, int quiet) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   const int n = d->n;
   double *x = d->x, tq[4], R[9];
   int k;
@@ -796,7 +796,7 @@ static fmi2Status state_from_parameters(fmu_instance *inst, int quiet) {
 }
 
 static fmi2Status exit_initialization(fmu_instance *inst) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   fmi2Status s = state_from_parameters(inst, 0);
   if (s == fmi2OK)
     fmu_log(inst, fmi2OK, FMU_LOG_EVENTS,
@@ -807,7 +807,7 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
 }
 
 static fmi2Status do_step(fmu_instance *inst, double t, double h) {
-  plant_data *d = (plant_data *)inst->data;
+  plant_vars *d = (plant_vars *)inst->vars;
   plant_runtime *rt = (plant_runtime *)inst->runtime;
   const int n = d->n;
   sunrealtype tret = t;
@@ -854,7 +854,7 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
 /* ---- restoring a saved state ----------------------------------------------------------------- */
 
 /* What a restored state holds beyond the variables (the layer checks the generic kinds). */
-#define PLANT_FIELD(f, kind) FMU_STATE_FIELD(plant_data, f, kind)
+#define PLANT_FIELD(f, kind) FMU_STATE_FIELD(plant_vars, f, kind)
 static const fmu_state_field STATE_FIELDS[] = {
     PLANT_FIELD(robot, FMU_FIELD_MODEL),      PLANT_FIELD(joined, FMU_FIELD_MODEL),
     PLANT_FIELD(n, FMU_FIELD_FIXED),          PLANT_FIELD(nx, FMU_FIELD_FIXED),
@@ -871,7 +871,7 @@ static double norm4(const double q[4]) {
 
 /* After ExitInitializationMode: the parameters in range, the target a rigid body, unit
  * quaternions. */
-static const char *initialised_problem(const plant_data *d) {
+static const char *initialised_problem(const plant_vars *d) {
   double ev[3];
   const double qb = norm4(d->x + IX_Q0), qt = norm4(d->x + IX_T(d->n) + 3);
   if (!(d->rtol > 0.0 && d->atol > 0.0 && d->max_step >= 0.0))
@@ -889,8 +889,8 @@ static const char *initialised_problem(const plant_data *d) {
  * consistent, and once initialised the parameters in range. */
 static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                           size_t size) {
-  const plant_data *d = (const plant_data *)data;
-  const plant_data *built = (const plant_data *)inst->data_at_start;
+  const plant_vars *d = (const plant_vars *)data;
+  const plant_vars *built = (const plant_vars *)inst->vars_at_start;
   const char *problem = NULL;
   char msg[200] = "";
   int k;
@@ -915,7 +915,7 @@ const fmu_model_def FMU_MODEL = {
     PLANT_DESCRIPTION,
     PLANT_VERSION,
     {"logSolver", NULL, NULL, NULL},
-    sizeof(plant_data),
+    sizeof(plant_vars),
     PLANT_MAX_VARS,
     build,
     runtime_create,

@@ -42,11 +42,11 @@ typedef struct {
   double q_ref[RBD_MAX_DOF];     /* the reference in effect once latched */
   /* ---- outputs ---- */
   double tau[RBD_MAX_DOF];
-} pd_data;
+} pd_vars;
 
 /* The variables; tau[i] depends directly on q[i] and qd[i] and on no other input. */
 static int add_variables(fmu_instance *inst, const char *const *joint_names) {
-  pd_data *d = (pd_data *)inst->data;
+  pd_vars *d = (pd_vars *)inst->vars;
   const int n = d->n;
   int vq, vqd, vtau, i;
   fmu_var_add_real(inst, FMU_PARAMETER, FMU_FIXED, "N.m/rad", NULL,
@@ -75,7 +75,7 @@ static int add_variables(fmu_instance *inst, const char *const *joint_names) {
 }
 
 static int build(fmu_instance *inst, const char *resource_dir) {
-  pd_data *d = (pd_data *)inst->data;
+  pd_vars *d = (pd_vars *)inst->vars;
   const char *joint_names[RBD_MAX_DOF];
   char path[1200], err[256];
   int i, rc;
@@ -102,7 +102,7 @@ static int build(fmu_instance *inst, const char *resource_dir) {
 }
 
 static fmi2Status exit_initialization(fmu_instance *inst) {
-  const pd_data *d = (const pd_data *)inst->data;
+  const pd_vars *d = (const pd_vars *)inst->vars;
   if (d->kp < 0.0 || d->kd < 0.0) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR, "parameter %s = %g must be >= 0",
             d->kp < 0.0 ? "Kp" : "Kd", d->kp < 0.0 ? d->kp : d->kd);
@@ -112,13 +112,13 @@ static fmi2Status exit_initialization(fmu_instance *inst) {
 }
 
 /* The reference in effect: the latched one, else what the first step will latch. */
-static const double *reference(const pd_data *d) {
+static const double *reference(const pd_vars *d) {
   if (d->latched) return d->q_ref;
   return d->latch ? d->q : d->q_ref_param;
 }
 
 static fmi2Status update_outputs(fmu_instance *inst) {
-  pd_data *d = (pd_data *)inst->data;
+  pd_vars *d = (pd_vars *)inst->vars;
   const double *q_ref = reference(d);
   int i;
   for (i = 0; i < d->n; ++i) d->tau[i] = -d->kp * (d->q[i] - q_ref[i]) - d->kd * d->qd[i];
@@ -126,7 +126,7 @@ static fmi2Status update_outputs(fmu_instance *inst) {
 }
 
 static fmi2Status do_step(fmu_instance *inst, double t, double h) {
-  pd_data *d = (pd_data *)inst->data;
+  pd_vars *d = (pd_vars *)inst->vars;
   (void)h;
   if (!d->latched) {
     memcpy(d->q_ref, reference(d), (size_t)d->n * sizeof(double));
@@ -140,14 +140,14 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
 /* A saved state being restored: what is not a variable must be consistent with this FMU -- the
  * joint count it was built with, the latch flag 0 or 1, the latched reference finite (the layer
  * checks these fields, STATE_FIELDS) -- and once initialised the gains >= 0 (validate_state). */
-static const fmu_state_field STATE_FIELDS[] = {FMU_STATE_FIELD(pd_data, n, FMU_FIELD_FIXED),
-                                               FMU_STATE_FIELD(pd_data, latched, FMU_FIELD_FLAGS),
-                                               FMU_STATE_FIELD(pd_data, q_ref, FMU_FIELD_DOUBLES),
+static const fmu_state_field STATE_FIELDS[] = {FMU_STATE_FIELD(pd_vars, n, FMU_FIELD_FIXED),
+                                               FMU_STATE_FIELD(pd_vars, latched, FMU_FIELD_FLAGS),
+                                               FMU_STATE_FIELD(pd_vars, q_ref, FMU_FIELD_DOUBLES),
                                                {NULL, 0, 0, FMU_FIELD_DOUBLES}};
 
 static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
                           size_t size) {
-  const pd_data *d = (const pd_data *)data;
+  const pd_vars *d = (const pd_vars *)data;
   (void)inst;
   if ((mode & FMU_INITIALISED_STATES) && (d->kp < 0.0 || d->kd < 0.0))
     return snprintf(why, size, "Kp = %g or Kd = %g is negative", d->kp, d->kd), -1;
@@ -155,6 +155,6 @@ static int validate_state(const fmu_instance *inst, const void *data, int mode, 
 }
 
 const fmu_model_def FMU_MODEL = {PD_MODEL_IDENTIFIER, PD_MODEL_NAME, PD_DESCRIPTION, PD_VERSION,
-                                 {NULL, NULL, NULL, NULL}, sizeof(pd_data), PD_MAX_VARS, build,
+                                 {NULL, NULL, NULL, NULL}, sizeof(pd_vars), PD_MAX_VARS, build,
                                  NULL, NULL, exit_initialization, do_step, update_outputs,
                                  NULL, validate_state, STATE_FIELDS};

@@ -45,7 +45,7 @@ static inline unsigned int vr_of(void *c, const char *name) {
 /* The value of a Real / Float64 variable in the model's plain data, behind the API's back. */
 static inline double *model_value(void *c, unsigned int vr) {
   fmu_instance *inst = (fmu_instance *)c;
-  return (double *)((char *)inst->data + inst->vt.vars[vr].offset);
+  return (double *)((char *)inst->vars + inst->vt.vars[vr].offset);
 }
 
 /* The command line RESOURCE_DIR; returns 0 (after a usage message) if it is not given. */

@@ -192,9 +192,9 @@ static inline void fuzz_header_edits(const unsigned char *snap, fuzz_edits *L) {
   fuzz_push(L, fuzz_value(HDR(magic), &x, 1, 1, "magic", -1));
   x = (unsigned char)(snap[HDR(guid) + 5] ^ 0x20u);
   fuzz_push(L, fuzz_value(HDR(guid) + 5, &x, 1, 1, "guid", -1));
-  memcpy(&size, snap + HDR(data_size), sizeof size);
+  memcpy(&size, snap + HDR(vars_size), sizeof size);
   size += 1;
-  fuzz_push(L, fuzz_value(HDR(data_size), &size, (int)sizeof size, 1, "data_size + 1", -1));
+  fuzz_push(L, fuzz_value(HDR(vars_size), &size, (int)sizeof size, 1, "vars_size + 1", -1));
   for (k = 0; k < sizeof modes / sizeof modes[0]; ++k)
     fuzz_push(L, fuzz_int(HDR(fsm_state), modes[k], 1, "fsm_state", -1));
   fuzz_push(L, fuzz_double(HDR(time), NAN, 1, "time", -1));
@@ -378,7 +378,7 @@ static inline size_t fuzz_random_offset(fuzz_run *f) {
 
 /* The live instance as it was before the case. */
 static inline int fuzz_unchanged(const fuzz_run *f, double time, fmu_state mode) {
-  return memcmp(f->inst->data, f->before, f->inst->def->data_size) == 0 &&
+  return memcmp(f->inst->vars, f->before, f->inst->def->vars_size) == 0 &&
          f->inst->time == time && f->inst->state == mode;
 }
 
@@ -388,7 +388,7 @@ static inline void fuzz_exercise(fuzz_run *f, const unsigned char *buf) {
   api_vr vr[64];
   double out[64];
   int k = 0, n;
-  CHECK(memcmp(f->inst->data, buf + sizeof(fmu_state_header), f->inst->def->data_size) == 0);
+  CHECK(memcmp(f->inst->vars, buf + sizeof(fmu_state_header), f->inst->def->vars_size) == 0);
   if (api_step(f->c, f->inst->time, FUZZ_STEP) == API_OK)
     ++f->st.steps_ok;
   else
@@ -417,7 +417,7 @@ static inline void fuzz_case(fuzz_run *f, int k, const fuzz_edit *e, unsigned ch
     const int nflips = 1 + (int)(fuzz_next(f) % 4);
     for (i = 0; i < nflips; ++i) buf[fuzz_random_offset(f)] ^= (unsigned char)(1 + fuzz_next(f) % 255);
   }
-  memcpy(f->before, f->inst->data, f->inst->def->data_size);
+  memcpy(f->before, f->inst->vars, f->inst->def->vars_size);
   ++f->st.cases;
   last_msg[0] = '\0';
   status = api_deserialize(f->c, (const api_byte *)buf, f->size, &s);
@@ -442,7 +442,7 @@ static inline void fuzz_set_path(fuzz_run *f, int k, const fuzz_edit *e) {
   api_state s = NULL;
   REQUIRE(api_deserialize(f->c, (const api_byte *)f->snap[k], f->size, &s) == API_OK);
   fuzz_apply(e, (unsigned char *)s);
-  memcpy(f->before, f->inst->data, f->inst->def->data_size);
+  memcpy(f->before, f->inst->vars, f->inst->def->vars_size);
   CHECK_MSG(api_set_state(f->c, s) == API_ERROR, "SetFMUstate accepted %s", e->what);
   CHECK_MSG(fuzz_unchanged(f, time, mode), "refused %s changed the instance", e->what);
   api_free_state(f->c, &s);
@@ -458,7 +458,7 @@ static inline void fuzz_run_all(fuzz_run *f, long random_cases, const char *labe
   int k;
   REQUIRE(buf != NULL && f->nsnap > 0);
   f->inst = (fmu_instance *)f->c;
-  f->before = (unsigned char *)malloc(f->inst->def->data_size);
+  f->before = (unsigned char *)malloc(f->inst->def->vars_size);
   REQUIRE(f->before != NULL);
   if (env) random_cases = atol(env);
   for (k = 0; k < f->nsnap; ++k) {
