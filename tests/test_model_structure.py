@@ -80,11 +80,11 @@ EXEMPT = [
      "and the null-space damping act on J* and tau through the controller's robot model too, "
      "which model.urdf may change (with this one the phase-II rows, for instance, do not move "
      "the null space with grasp2.r)"),
-    (_CONTROLLERS, r"(tau\[|ctrl\.(tau_norm|task_residual)$)", r"dls\.",
+    (_CONTROLLERS, r"(tau\[|ctrl\.(tau_norm|task_residual|effort_ratio)$)", r"dls\.",
      "the damped least squares acts only where ctrl.sigma_min < dls.eps, in no state tried"),
-    (_CONTROLLERS, r"ctrl\.dls_(active|lambda)$", r".",
-     "0 in every state tried (ctrl.sigma_min >= dls.eps): the switch and its damping change "
-     "only near a singularity"),
+    (_CONTROLLERS, r"ctrl\.(dls_active|dls_lambda|singular_time)$", r".",
+     "0 in every state tried (ctrl.sigma_min >= dls.eps): the switch, its damping and how long "
+     "it has been on change only near a singularity"),
 ]
 
 #: Quantities that change only at communication points or events: discrete (or Integer,

@@ -172,6 +172,11 @@ void cl_sigma_track_init(cl_sigma_track *s, int exact);
 /* *dst = *src, copying only the parts in use (a few kB at most; the struct holds 15 kB). */
 void cl_sigma_track_copy(cl_sigma_track *dst, const cl_sigma_track *src);
 
+/* 0 if s is a state the tracker can continue from (flags 0 or 1, sizes within the limits, the
+ * bases finite and orthonormal, the bounds finite): else -1 with the reason in why (a restored
+ * FMU state is checked with it). */
+int cl_sigma_track_check(const cl_sigma_track *s, char *why, size_t size);
+
 /* ---- resolved acceleration and torque optimisation (control_law.c) ------------------------ */
 
 typedef struct {

@@ -31,6 +31,7 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "cl_internal.h"
@@ -64,6 +65,58 @@ void cl_sigma_track_copy(cl_sigma_track *dst, const cl_sigma_track *src)
   dst->iterations = src->iterations;
   dst->svd = src->svd;
   dst->lower = src->lower;
+}
+
+/* Whether the m x p column-major basis is finite and orthonormal to within 1e-8. */
+static int orthonormal(const double *u, int m, int p)
+{
+  int i, j, k;
+  for (i = 0; i < m * p; ++i) {
+    if (!isfinite(u[i])) {
+      return 0;
+    }
+  }
+  for (j = 0; j < p; ++j) {
+    for (k = 0; k <= j; ++k) {
+      const double g = cl_dot(u + (size_t)j * m, u + (size_t)k * m, m);
+      if (!(fabs(g - (j == k ? 1.0 : 0.0)) <= 1e-8)) {
+        return 0;
+      }
+    }
+  }
+  return 1;
+}
+
+static int flag01(int v) { return v == 0 || v == 1; }
+
+int cl_sigma_track_check(const cl_sigma_track *s, char *why, size_t size)
+{
+  int i;
+  if (!flag01(s->exact) || !flag01(s->ref_valid) || !flag01(s->svd) || s->iterations < 0 ||
+      s->iterations > CL_SIGMA_MAX_ITER) {
+    return snprintf(why, size, "flags exact %d, ref_valid %d, svd %d or iterations %d out of range",
+                    s->exact, s->ref_valid, s->svd, s->iterations), -1;
+  }
+  if (s->m < 0 || s->m > CL_MAX_M || s->n < 0 || s->n > CL_MAX_N || s->p < 0 ||
+      s->p > CL_SIGMA_BLOCK || (s->p > 0 && (s->p >= s->m || s->m > s->n))) {
+    return snprintf(why, size, "sizes m %d, n %d, p %d out of range", s->m, s->n, s->p), -1;
+  }
+  if (!isfinite(s->lower) || s->lower < 0.0 || !orthonormal(s->basis, s->m, s->p)) {
+    return snprintf(why, size, "the bound or the basis is not finite / orthonormal"), -1;
+  }
+  if (!s->ref_valid) {
+    return 0;
+  }
+  if (s->p < 1 || !(s->ref_f >= 0.0) || !(s->ref_theta_max >= 0.0) || !isfinite(s->ref_f) ||
+      !isfinite(s->ref_theta_max) || !orthonormal(s->ref_basis, s->m, s->p)) {
+    return snprintf(why, size, "the reference bound or basis is not valid"), -1;
+  }
+  for (i = 0; i < s->m * s->n; ++i) {
+    if (!isfinite(s->ref_J[i])) {
+      return snprintf(why, size, "the reference J is not finite"), -1;
+    }
+  }
+  return 0;
 }
 
 /* ---- A^-1 from the factors ------------------------------------------------------------------ */

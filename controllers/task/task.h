@@ -85,6 +85,7 @@ typedef struct {
   double target_mass, target_size[3];
   double dls_eps, dls_lambda_max, k_ns;
   int sigma_svd;     /* dls.sigma_svd: sigma_min(J*) by the full SVD at every evaluation */
+  double singular_after;  /* diag.singular_after: warn once the task stays singular this long */
   /* ---- inputs (names and units of the plant's outputs) ---- */
   double base_r[3], base_quat[4], base_v[3], base_w[3];
   double q[CTL_MAX_DOF], qd[CTL_MAX_DOF];
@@ -102,6 +103,9 @@ typedef struct {
   int slip_warned;                           /* phase II: target-slip warning given */
   cl_sigma_track sigma_track;                /* sigma_min(J*): the state committed by the steps */
   unsigned sigma_serial;                     /* commits of sigma_track so far */
+  /* ---- divergence diagnostics: once-per-run warnings (reset at ExitInitializationMode) ---- */
+  double singular_since;  /* time since which damped least squares is active, -1: it is not */
+  int singular_warned, effort_warned, velocity_warned;
   /* ---- outputs ---- */
   double tau[CTL_MAX_DOF];
   double hand_r_d[2][3], hand_r[2][3];
@@ -111,6 +115,9 @@ typedef struct {
   double tau_norm, sigma_min, dls_active, dls_lambda, null_rate, task_residual;
   double target_slip;  /* phase II: |target.r - target centre predicted on hand 1's body| */
   double phase_out, duration_out, t0_out, started_out;
+  double effort_ratio;    /* max_i |tau_i| / effort limit_i over the joints with a URDF limit */
+  double velocity_ratio;  /* max_i |qd_i| / velocity limit_i */
+  double singular_time;   /* how long damped least squares has been active without a break */
 } ctl_vars;
 
 /* Non-copyable scratch (no state between steps): created at instantiation. */
@@ -157,6 +164,13 @@ fmi2Status ctl_exit_initialization(fmu_instance *inst);
  * the current inputs (through the model's update_outputs, so a failure there fails the step);
  * every step commits the last evaluation's sigma_min state. */
 fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
+/* A state to be restored (fmu_model_def.validate_state): the counts, the robot models, the hand
+ * frames and bodies, the flags and every number that is not a variable consistent with this
+ * FMU; once initialised the parameters in their ranges. */
+int ctl_validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
+                       size_t size);
+/* The fields of ctl_vars that are not variables (fmu_model_def.state_fields). */
+extern const fmu_state_field ctl_state_fields[];
 
 /* The fmu_model_def of a controller FMU: the names from its config.h, its variable-table
  * capacity, its build and update_outputs; the data, runtime, initialisation and step are the
@@ -164,7 +178,7 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
 #define CTL_MODEL_DEF(identifier, name, description, version, max_vars, build, update_outputs)  \
   {(identifier), (name), (description), (version), {NULL, NULL, NULL, NULL}, sizeof(ctl_vars), \
    (max_vars), (build), ctl_runtime_create, ctl_runtime_free, ctl_exit_initialization,        \
-   ctl_do_step, (update_outputs), NULL}
+   ctl_do_step, (update_outputs), NULL, ctl_validate_state, ctl_state_fields}
 
 /* ---- the outputs ---- */
 /* The outputs at the communication point inst->time from the current inputs (the model's
@@ -173,7 +187,10 @@ fmi2Status ctl_do_step(fmu_instance *inst, double t, double h);
  * the start latched if no step has committed it yet, the robot quantities computed with the
  * controller's model for every task block the current law and phase need, the given blocks
  * stacked (3 rows each), the law solved (d->law: eq. 25, which needs a square J*, or eqs. 26-32)
- * with the dls.* and nullspace_damping parameters, and tau and the diagnostics written. */
+ * with the dls.* and nullspace_damping parameters, and tau and the diagnostics written; a torque
+ * or rate beyond the robot's URDF limits, and a task singular (damped least squares active) for
+ * diag.singular_after seconds, are logged as warnings once per run, with the time and the
+ * quantity. */
 fmi2Status ctl_evaluate(fmu_instance *inst, const ctl_block *blocks, int nblocks);
 
 #ifdef __cplusplus

@@ -4,24 +4,35 @@
  * Two stages:
  *  1. The strict XML tokenizer of xml.h delivers element events to a context-sensitive reader
  *     that records <robot>, <link> (with <inertial>: <origin>, <mass>, <inertia>) and <joint>
- *     (with <parent>, <child>, <origin>, <axis>): one handler per element, found in the table of
- *     the enclosing element's children. Every other element is skipped with its subtree; <mimic>
- *     is refused.
+ *     (with <parent>, <child>, <origin>, <axis>, <limit>): one handler per element, found in the
+ *     table of the enclosing element's children. Every other element is skipped with its
+ *     subtree; <mimic> is refused. Values are checked as they are read (rbd.h: bounded numbers,
+ *     positive semi-definite link inertias, unit axes, identifier names of moving joints).
  *  2. The recorded links and joints are checked (names, tree structure) and turned into bodies:
  *     depth-first from the root link, children in file order, fixed joints merged into their
- *     parent body, every link becoming an rbd_frame.
+ *     parent body, every link becoming an rbd_frame; then every body must be physical
+ *     (rbd_inertia_physical).
  *
  * The parser allocates nothing; rbd_model_load_urdf reads the file into a heap buffer that it
  * frees before it returns (load time only). No global mutable state, and numbers are read by
  * xml_number, which is locale-independent (strtod would honour LC_NUMERIC of the host
  * application).
  */
+#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 200809L /* open, lseek, read: never block on a FIFO */
+#endif
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#if !defined(_WIN32)
+#include <fcntl.h>
+#include <sys/types.h>
+#include <unistd.h>
+#endif
 
 #include "rbd.h"
 #include "rbd_math.h"
@@ -53,9 +64,10 @@ typedef struct {
   int type;
   char parent[RBD_NAME_LEN];
   char child[RBD_NAME_LEN];
-  int has_parent, has_child, has_origin, has_axis;
+  int has_parent, has_child, has_origin, has_axis, has_limit;
   int iparent, ichild;
   double R[9], p[3], axis[3];
+  double effort, velocity; /* <limit>, 0: none */
 } ujoint;
 
 typedef struct parser parser;
@@ -78,7 +90,6 @@ struct parser {
   int nlinks;
   ujoint joints[MAX_JOINTS];
   int njoints;
-  int body_has_inertial[RBD_MAX_BODIES];
 };
 
 /* ---- errors ------------------------------------------------------------------------------- */
@@ -149,6 +160,9 @@ static int read_numbers(parser *P, xml_span v, const char *an, const char *what,
     if (xml_number(p, end, &next, &out[k]) != 0 || (next < end && !xml_is_space(*next)))
       return fail(P, RBD_ERR_URDF, v.s, "attribute '%s' of %s: '%s' is not a valid number%s", an, what, shown,
                   n == 1 ? "" : " list");
+    if (!(fabs(out[k]) <= RBD_URDF_MAX_ABS))
+      return fail(P, RBD_ERR_URDF, v.s, "attribute '%s' of %s: %g is not a physical value (|value| > %g)", an, what,
+                  out[k], RBD_URDF_MAX_ABS);
     p = next;
   }
   if (skip_space(p, end) != end)
@@ -166,6 +180,16 @@ static int get_numbers(parser *P, const xml_token *t, const char *an, const char
   if (xml_attr(t, an, &v)) return read_numbers(P, v, an, what, n, out);
   if (required) return fail(P, RBD_ERR_URDF, t->at, "missing attribute '%s' of %s", an, what);
   return ABSENT;
+}
+
+/* One number >= 0 in attribute an (required, or else left alone when absent). Returns 0 or an
+ * error code. */
+static int get_nonnegative(parser *P, const xml_token *t, const char *an, const char *what, double *out,
+                           int required) {
+  const int ret = get_numbers(P, t, an, what, 1, out, required);
+  if (ret > 0) return ret;
+  if (*out < 0.0) return fail(P, RBD_ERR_URDF, t->at, "attribute '%s' of %s: %g is negative", an, what, *out);
+  return 0;
 }
 
 /* <origin xyz rpy> (both optional, default zero) */
@@ -209,6 +233,15 @@ static int only_one(parser *P, const xml_token *t, int *seen, const char *owner,
   return 0;
 }
 
+/* only_one for element `tag` of link or joint `name`, and what = "<tag> of owner 'name'" for the
+ * messages about its attributes. */
+static int open_once(parser *P, const xml_token *t, int *seen, const char *owner, const char *name,
+                     const char *tag, char what[WHAT_LEN]) {
+  const int ret = only_one(P, t, seen, owner, name, tag);
+  snprintf(what, WHAT_LEN, "%s of %s '%s'", tag, owner, name);
+  return ret;
+}
+
 static int robot_start(parser *P, const xml_token *t) {
   return get_name(P, t, "name", "<robot>", P->robot_name);
 }
@@ -247,13 +280,8 @@ static int inertial_origin_start(parser *P, const xml_token *t) {
 static int mass_start(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
   char what[WHAT_LEN];
-  int ret = only_one(P, t, &L->has_mass, "link", L->name, "<mass>");
-  if (ret) return ret;
-  snprintf(what, sizeof what, "<mass> of link '%s'", L->name);
-  ret = get_numbers(P, t, "value", what, 1, &L->mass, 1);
-  if (ret) return ret;
-  if (L->mass < 0.0) return fail(P, RBD_ERR_URDF, t->at, "link '%s': <mass> value %g is negative", L->name, L->mass);
-  return 0;
+  const int ret = open_once(P, t, &L->has_mass, "link", L->name, "<mass>", what);
+  return ret ? ret : get_nonnegative(P, t, "value", what, &L->mass, 1);
 }
 
 /* <inertia ixx ixy ixz iyy iyz izz>, all required: the symmetric tensor Icom. */
@@ -262,9 +290,8 @@ static int inertia_start(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
   char what[WHAT_LEN];
   double v[6];
-  int k, ret = only_one(P, t, &L->has_inertia, "link", L->name, "<inertia>");
+  int k, ret = open_once(P, t, &L->has_inertia, "link", L->name, "<inertia>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<inertia> of link '%s'", L->name);
   for (k = 0; k < 6; ++k) {
     ret = get_numbers(P, t, names[k], what, 1, &v[k], 1);
     if (ret) return ret;
@@ -278,6 +305,17 @@ static int inertia_start(parser *P, const xml_token *t) {
   return 0;
 }
 
+/* A link's own tensor must be positive semi-definite (its body, with the links fixed to it, is
+ * checked to be a rigid body once the tree is built). */
+static int check_link_tensor(parser *P, const xml_token *t, const ulink *L) {
+  double ev[3];
+  rbd_sym3_eigenvalues(L->Icom, ev); /* finite: the numbers are bounded */
+  if (ev[0] >= -RBD_INERTIA_SYM_RTOL * fabs(ev[2])) return 0;
+  return fail(P, RBD_ERR_URDF, t->elem_at,
+              "link '%s': <inertia> is not positive semi-definite (principal moments %g, %g, %g kg m^2)", L->name,
+              ev[0], ev[1], ev[2]);
+}
+
 /* </inertial>: mass and inertia are required; the inertia goes to the link frame. */
 static int inertial_end(parser *P, const xml_token *t) {
   ulink *L = current_link(P);
@@ -286,7 +324,7 @@ static int inertial_end(parser *P, const xml_token *t) {
   L->inertia.mass = L->mass;
   v3_copy(L->p_in, L->inertia.com);
   m3_congruence_sym(L->R_in, L->Icom, L->inertia.I);
-  return 0;
+  return check_link_tensor(P, t, L);
 }
 
 /* The type attribute of <joint>: revolute, continuous, prismatic or fixed. */
@@ -316,6 +354,15 @@ static int read_joint_type(parser *P, const xml_token *t, ujoint *J) {
   return fail(P, RBD_ERR_URDF, t->at, "joint '%s': unknown joint type '%s'", J->name, type);
 }
 
+/* [A-Za-z_][A-Za-z0-9_]*: a name that can stand in an FMI structured variable name unquoted. */
+static int is_identifier(const char *s) {
+  const char *p;
+  if (!((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || *s == '_')) return 0;
+  for (p = s + 1; *p; ++p)
+    if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') || *p == '_')) return 0;
+  return 1;
+}
+
 static int joint_start(parser *P, const xml_token *t) {
   ujoint *J;
   int ret;
@@ -330,6 +377,11 @@ static int joint_start(parser *P, const xml_token *t) {
   if (find_joint_rec(P, J->name) >= 0) return fail(P, RBD_ERR_URDF, t->at, "duplicate joint name '%s'", J->name);
   ret = read_joint_type(P, t, J);
   if (ret) return ret;
+  if (J->type != U_FIXED && !is_identifier(J->name))
+    return fail(P, RBD_ERR_URDF, t->at,
+                "joint '%s': the name of a moving joint must be an identifier (letters, digits and '_', not "
+                "starting with a digit): it names FMI variables such as '%s.r[1]'",
+                J->name, J->name);
   ++P->njoints;
   return 0;
 }
@@ -338,9 +390,8 @@ static int joint_start(parser *P, const xml_token *t) {
 static int read_joint_link(parser *P, const xml_token *t, const char *tag, int *seen, char *out) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
-  const int ret = only_one(P, t, seen, "joint", J->name, tag);
+  const int ret = open_once(P, t, seen, "joint", J->name, tag, what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "%s of joint '%s'", tag, J->name);
   return get_name(P, t, "link", what, out);
 }
 
@@ -357,9 +408,8 @@ static int child_start(parser *P, const xml_token *t) {
 static int joint_origin_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
-  const int ret = only_one(P, t, &J->has_origin, "joint", J->name, "<origin>");
+  const int ret = open_once(P, t, &J->has_origin, "joint", J->name, "<origin>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<origin> of joint '%s'", J->name);
   return read_origin(P, t, what, J->R, J->p);
 }
 
@@ -368,16 +418,29 @@ static int axis_start(parser *P, const xml_token *t) {
   ujoint *J = current_joint(P);
   char what[WHAT_LEN];
   double n;
-  int ret = only_one(P, t, &J->has_axis, "joint", J->name, "<axis>");
+  int ret = open_once(P, t, &J->has_axis, "joint", J->name, "<axis>", what);
   if (ret) return ret;
-  snprintf(what, sizeof what, "<axis> of joint '%s'", J->name);
   ret = get_numbers(P, t, "xyz", what, 3, J->axis, 0);
   if (ret > 0) return ret;
   if (J->type == U_FIXED) return 0;
-  n = v3_norm(J->axis);
+  /* scaled by the largest component first, so that a tiny (even subnormal) axis keeps its direction */
+  n = fmax(fabs(J->axis[0]), fmax(fabs(J->axis[1]), fabs(J->axis[2])));
   if (!(n > 0.0)) return fail(P, RBD_ERR_URDF, t->at, "joint '%s': <axis> attribute 'xyz' is the zero vector", J->name);
-  v3_scale(1.0 / n, J->axis, J->axis);
+  J->axis[0] /= n;
+  J->axis[1] /= n;
+  J->axis[2] /= n;
+  v3_scale(1.0 / v3_norm(J->axis), J->axis, J->axis);
   return 0;
+}
+
+/* <limit effort velocity> (lower and upper are not read): finite, >= 0; absent or 0, no limit. */
+static int limit_start(parser *P, const xml_token *t) {
+  ujoint *J = current_joint(P);
+  char what[WHAT_LEN];
+  int ret = open_once(P, t, &J->has_limit, "joint", J->name, "<limit>", what);
+  if (!ret) ret = get_nonnegative(P, t, "effort", what, &J->effort, 0);
+  if (!ret) ret = get_nonnegative(P, t, "velocity", what, &J->velocity, 0);
+  return ret;
 }
 
 static int mimic_start(parser *P, const xml_token *t) {
@@ -405,6 +468,7 @@ static const element k_link_children[] = {{"inertial", inertial_start, inertial_
 static const element k_joint_children[] = {{"parent", parent_start, NULL, NULL}, {"child", child_start, NULL, NULL},
                                            {"origin", joint_origin_start, NULL, NULL},
                                            {"axis", axis_start, NULL, NULL},
+                                           {"limit", limit_start, NULL, NULL},
                                            {"mimic", mimic_start, NULL, NULL},
                                            {NULL, NULL, NULL, NULL}};
 
@@ -490,7 +554,6 @@ static int visit(parser *P, rbd_model *m, int link, int body, const double R[9],
         rbd_inertia moved;
         rbd_inertia_transform(&C->inertia, Rc, pc, &moved);
         rbd_inertia_add(&m->bodies[body].inertia, &moved, &m->bodies[body].inertia);
-        P->body_has_inertial[body] = 1;
       }
       ret = visit(P, m, J->ichild, body, Rc, pc);
     } else {
@@ -513,12 +576,40 @@ static int visit(parser *P, rbd_model *m, int link, int body, const double R[9],
       memcpy(b->p_joint, pc, sizeof pc);
       v3_copy(J->axis, b->axis);
       b->inertia = C->inertia; /* zero if the link has no <inertial> */
-      P->body_has_inertial[nb] = C->has_inertial;
+      b->effort_limit = J->effort;
+      b->velocity_limit = J->velocity;
       ret = visit(P, m, J->ichild, nb, I3, Z3);
     }
     if (ret) return ret;
   }
   return 0;
+}
+
+/* Body i (its link and the links fixed to it) must be a rigid body: mass > 0 and a physical
+ * inertia, since every body of the free-floating tree moves. */
+static int check_body_inertia(parser *P, const rbd_model *m, int i, int root) {
+  const rbd_body *b = &m->bodies[i];
+  double ev[3];
+  const int code = rbd_inertia_physical(&b->inertia, ev);
+  char who[WHAT_LEN + 32];
+  const char *at;
+  if (code == RBD_INERTIA_OK) return 0;
+  if (i == 0) {
+    snprintf(who, sizeof who, "link '%s' (the free-floating base)", b->link_name);
+    at = P->links[root].at;
+  } else {
+    snprintf(who, sizeof who, "link '%s' (moving body of joint '%s')", b->link_name, b->joint_name);
+    at = P->joints[P->links[find_link(P, b->link_name)].parent_joint].at;
+  }
+  if (code == RBD_INERTIA_MASS)
+    return fail(P, RBD_ERR_URDF, at,
+                "%s: non-positive mass %g kg (every body needs mass > 0: an <inertial> of its own or of a link fixed "
+                "to it)",
+                who, b->inertia.mass);
+  return fail(P, RBD_ERR_URDF, at,
+              "%s: %s: principal moments %g, %g, %g kg m^2 about its centre of mass, mass %g kg (the links fixed to "
+              "it included)",
+              who, rbd_inertia_problem(code), ev[0], ev[1], ev[2], b->inertia.mass);
 }
 
 static int build_model(parser *P, rbd_model *m) {
@@ -560,7 +651,6 @@ static int build_model(parser *P, rbd_model *m) {
   m->bodies[0].joint_type = RBD_JOINT_FREE;
   m3_identity(m->bodies[0].R_joint);
   m->bodies[0].inertia = P->links[root].inertia;
-  P->body_has_inertial[0] = P->links[root].has_inertial;
   ret = visit(P, m, root, 0, I3, Z3);
   if (ret) return ret;
   for (i = 0; i < P->nlinks; ++i)
@@ -569,15 +659,8 @@ static int build_model(parser *P, rbd_model *m) {
                   "cycle in the kinematic tree: link '%s' is not reachable from the root link '%s'",
                   P->links[i].name, P->links[root].name);
   for (i = 0; i < m->nbodies; ++i) {
-    const double mass = m->bodies[i].inertia.mass;
-    if (P->body_has_inertial[i] && !(mass > 0.0)) {
-      if (i == 0)
-        return fail(P, RBD_ERR_URDF, P->links[root].at, "link '%s' (the free-floating base): non-positive mass %g",
-                    m->bodies[0].link_name, mass);
-      return fail(P, RBD_ERR_URDF, P->joints[P->links[find_link(P, m->bodies[i].link_name)].parent_joint].at,
-                  "link '%s' (moving body of joint '%s'): non-positive mass %g", m->bodies[i].link_name,
-                  m->bodies[i].joint_name, mass);
-    }
+    ret = check_body_inertia(P, m, i, root);
+    if (ret) return ret;
   }
   m->ndof = m->nbodies - 1;
   m->nv = 6 + m->ndof;
@@ -610,9 +693,81 @@ static void message(char *err, size_t errlen, const char *fmt, ...) {
   va_end(ap);
 }
 
+/* The NUL-terminated document of n bytes in buf (heap): a NUL inside is refused. */
+static int accept_text(const char *path, char *buf, size_t n, char **doc, char *err, size_t errlen) {
+  buf[n] = '\0';
+  if (strlen(buf) != n) {
+    free(buf);
+    message(err, errlen, "%s: not a text file (contains a NUL byte)", path);
+    return RBD_ERR_XML;
+  }
+  *doc = buf;
+  return 0;
+}
+
+#if !defined(_WIN32)
 /* Reads the file into *doc (heap, NUL-terminated, freed by the caller). The document goes to the
  * heap: this is load time (instantiation), never the hot path, and importers may call
- * fmi2Instantiate on threads with small stacks. */
+ * fmi2Instantiate on threads with small stacks. Opened without blocking, and its size taken by
+ * seeking: what cannot be seeked (a FIFO would block the importer forever, a socket) is refused
+ * at once, and so is a file of more than RBD_URDF_MAX_BYTES. (Not fstat: its symbol would raise
+ * the glibc the FMUs need to 2.33.) */
+static int read_file(const char *path, char **doc, char *err, size_t errlen) {
+  char *buf;
+  size_t n = 0;
+  off_t size;
+  const int fd = open(path, O_RDONLY | O_NONBLOCK);
+  if (fd < 0) {
+    message(err, errlen, "cannot open URDF file '%s': %s", path, strerror(errno));
+    return RBD_ERR_IO;
+  }
+  if (lseek(fd, 0, SEEK_SET) != 0) {
+    close(fd);
+    message(err, errlen, "URDF file '%s' is not a regular file (it cannot be seeked: a FIFO or a socket?)", path);
+    return RBD_ERR_IO;
+  }
+  {
+    char probe;
+    if (read(fd, &probe, 1) < 0) { /* a directory */
+      message(err, errlen, "cannot read URDF file '%s': %s", path, strerror(errno));
+      close(fd);
+      return RBD_ERR_IO;
+    }
+  }
+  size = lseek(fd, 0, SEEK_END);
+  if (size < 0 || lseek(fd, 0, SEEK_SET) != 0) {
+    close(fd);
+    message(err, errlen, "cannot read URDF file '%s': its size is unknown", path);
+    return RBD_ERR_IO;
+  }
+  if (size > RBD_URDF_MAX_BYTES) {
+    close(fd);
+    message(err, errlen, "URDF file '%s' is too large (%lld bytes, at most %ld)", path, (long long)size,
+            RBD_URDF_MAX_BYTES);
+    return RBD_ERR_IO;
+  }
+  buf = (char *)malloc((size_t)size + 1);
+  if (!buf) {
+    close(fd);
+    message(err, errlen, "cannot read URDF file '%s': out of memory", path);
+    return RBD_ERR_IO;
+  }
+  while (n < (size_t)size) { /* a file that grows meanwhile is read up to its size when opened */
+    const ssize_t got = read(fd, buf + n, (size_t)size - n);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) {
+      message(err, errlen, "cannot read URDF file '%s': %s", path, got < 0 ? strerror(errno) : "it ended early");
+      close(fd);
+      free(buf);
+      return RBD_ERR_IO;
+    }
+    n += (size_t)got;
+  }
+  close(fd);
+  return accept_text(path, buf, n, doc, err, errlen);
+}
+#else
+/* Without POSIX: stdio, with the same size bound. */
 static int read_file(const char *path, char **doc, char *err, size_t errlen) {
   FILE *f = fopen(path, "rb");
   char *buf = NULL;
@@ -622,7 +777,7 @@ static int read_file(const char *path, char **doc, char *err, size_t errlen) {
     message(err, errlen, "cannot open URDF file '%s': %s", path, strerror(errno));
     return RBD_ERR_IO;
   }
-  if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0 ||
+  if (fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || size > RBD_URDF_MAX_BYTES || fseek(f, 0, SEEK_SET) != 0 ||
       !(buf = (char *)malloc((size_t)size + 1))) {
     fclose(f);
     message(err, errlen, "cannot read URDF file '%s': too large or not seekable", path);
@@ -636,15 +791,9 @@ static int read_file(const char *path, char **doc, char *err, size_t errlen) {
     return RBD_ERR_IO;
   }
   fclose(f);
-  buf[n] = '\0';
-  if (strlen(buf) != n) {
-    free(buf);
-    message(err, errlen, "%s: not a text file (contains a NUL byte)", path);
-    return RBD_ERR_XML;
-  }
-  *doc = buf;
-  return 0;
+  return accept_text(path, buf, n, doc, err, errlen);
 }
+#endif
 
 int rbd_model_load_urdf(rbd_model *model, const char *path, char *err, size_t errlen) {
   char *doc = NULL;

@@ -19,12 +19,15 @@
  * get/set/serialise is a copy.
  * Anything that cannot be copied (solver memory) lives in the model's "runtime", created and
  * freed by callbacks; a model must be able to continue from any copied state with a fresh runtime.
+ * A state to be restored is validated before it is copied in: the layer checks its header (clock,
+ * mode, experiment) and the variables, the model's validate_state the rest.
  */
 #ifndef FMU_H
 #define FMU_H
 
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "fmi2Functions.h"
 #include "fmi3FunctionTypes.h" /* fmi3LogMessageCallback (the FMI 3.0 layer, fmi3_functions.c) */
@@ -96,6 +99,31 @@ struct fmu_instance;
 
 /* ---- the model definition ---------------------------------------------------------------- */
 
+/* What a field of the model's plain data that is not a variable must hold in a state being
+ * restored (fmu_model_def.state_fields). The layer checks DOUBLES, FIXED, FLAGS and STRING itself;
+ * INDEX, MODEL and OPAQUE fields are the model's validate_state's to check (every count and
+ * index in them before anything follows one). */
+typedef enum {
+  FMU_FIELD_DOUBLES = 0, /* doubles, each finite */
+  FMU_FIELD_FIXED,       /* bytes equal to those of the instance as built (counts, the law) */
+  FMU_FIELD_FLAGS,       /* ints, each 0 or 1 */
+  FMU_FIELD_STRING,      /* chars, NUL-terminated within the field */
+  FMU_FIELD_INDEX,       /* ints the model follows as indices or enumerations (a sentinel such
+                            as -1 where the model allows one) */
+  FMU_FIELD_MODEL,       /* an rbd_model (fmu_src/core/rbd.h) */
+  FMU_FIELD_OPAQUE       /* any other struct (counts, indices and numbers mixed) */
+} fmu_field_kind;
+
+typedef struct {
+  const char *name;      /* the C field, for messages and tests ("x", "hand_frame") */
+  size_t offset;         /* in the model's plain data */
+  size_t size;           /* bytes */
+  fmu_field_kind kind;
+} fmu_state_field;
+
+/* A table entry for field f of struct type T: FMU_STATE_FIELD(plant_vars, x, FMU_FIELD_DOUBLES). */
+#define FMU_STATE_FIELD(T, f, kind) {#f, offsetof(T, f), sizeof(((T *)0)->f), (kind)}
+
 typedef struct {
   const char *model_identifier;   /* also the shared library name */
   const char *model_name;
@@ -120,6 +148,21 @@ typedef struct {
   fmi2Status (*update_outputs)(struct fmu_instance *inst);
   /* Called after a set-FMU-state/deserialise replaced inst->vars. Optional. */
   void (*state_restored)(struct fmu_instance *inst);
+  /* Check a candidate for inst->vars -- a state being restored (SetFMUstate, DeSerializeFMUstate),
+   * not yet copied in -- before anything of it is used: every count, index and flag the model
+   * follows, and every number that is not in the variable table, against the instance's model as
+   * built (inst->vars_at_start). mode is the fmu_state the instance will be in (parameters are
+   * checked at ExitInitializationMode, so their ranges hold only after it). The layer has
+   * already checked the header, the table's variables (Reals finite, Booleans 0 or 1, Strings
+   * NUL-terminated) and the generic state_fields. Return 0, or non-zero with the field and the
+   * problem in why[size], e.g.
+   * "hand 1: frame 70 and body 6 are not a link of the robot". Optional when state_fields has
+   * no INDEX or MODEL field. */
+  int (*validate_state)(const struct fmu_instance *inst, const void *data, int mode, char *why,
+                        size_t size);
+  /* The fields of the plain data that are not variables and that the model reads, ending with a
+   * NULL name (NULL: none): the layer checks each by its kind before validate_state runs. */
+  const fmu_state_field *state_fields;
 } fmu_model_def;
 
 typedef enum {
@@ -132,6 +175,11 @@ typedef enum {
   FMU_STATE_ERROR = 1 << 6,
   FMU_STATE_FATAL = 1 << 7
 } fmu_state;
+/* The states only a successful ExitInitializationMode leads to: the parameters have been checked
+ * and the model's state derived from them (validate_state's mode). */
+#define FMU_INITIALISED_STATES                                                                \
+  (FMU_STATE_STEP_COMPLETE | FMU_STATE_STEP_FAILED | FMU_STATE_STEP_CANCELED |               \
+   FMU_STATE_TERMINATED)
 
 #define FMU_LOG_STATUS_ERROR (1u << 0)
 #define FMU_LOG_STATUS_WARNING (1u << 1)

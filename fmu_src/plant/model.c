@@ -1135,6 +1135,21 @@ static int integrate_cvode(fmu_instance *inst, double t, double h, double *tret,
   return flag;
 }
 
+/* |v| and max_i |v_i| of the n torques, for the failure message. */
+static double vec_norm(const double *v, int n) {
+  double s = 0.0;
+  int i;
+  for (i = 0; i < n; ++i) s += v[i] * v[i];
+  return sqrt(s);
+}
+
+static double vec_max_abs(const double *v, int n) {
+  double m = 0.0;
+  int i;
+  for (i = 0; i < n; ++i) m = fabs(v[i]) > m ? fabs(v[i]) : m;
+  return m;
+}
+
 /* d->x over [t, t + h) by solver.method; 0, or -1 after logging why (d->x unchanged). */
 static int integrate(fmu_instance *inst, double t, double h, long *nsteps, long *nrhs) {
   plant_vars *d = (plant_vars *)inst->vars;
@@ -1160,10 +1175,11 @@ static int integrate(fmu_instance *inst, double t, double h, long *nsteps, long 
     /* SUNDIALS allocates the name; freed here */
     char *flag_name = cvode ? CVodeGetReturnFlagName(flag) : ERKStepGetReturnFlagName(flag);
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,
-            "t=%g: %s failed over [%g, %g] at t=%g: %s (flag %d); the state is left at the "
-            "start of the step",
+            "t=%g: %s failed over [%g, %g] at t=%g: %s (flag %d) with the torques given, |tau| = "
+            "%g N m (max |tau_i| %g N m): a diverging controller? The state is left at the start "
+            "of the step",
             t, cvode ? "CVODE" : "ARKODE ERKStep", t, t + h, tret,
-            flag_name ? flag_name : "?", flag);
+            flag_name ? flag_name : "?", flag, vec_norm(d->tau, d->n), vec_max_abs(d->tau, d->n));
     free(flag_name);
     return -1;
   }
@@ -1195,6 +1211,70 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
   return fmi2OK;
 }
 
+/* ---- restoring a saved state ----------------------------------------------------------------- */
+
+/* What a restored state holds beyond the variables (the layer checks the generic kinds). */
+#define PLANT_FIELD(f, kind) FMU_STATE_FIELD(plant_vars, f, kind)
+static const fmu_state_field STATE_FIELDS[] = {
+    PLANT_FIELD(robot, FMU_FIELD_MODEL),      PLANT_FIELD(joined, FMU_FIELD_MODEL),
+    PLANT_FIELD(n, FMU_FIELD_FIXED),          PLANT_FIELD(nx, FMU_FIELD_FIXED),
+    PLANT_FIELD(hand_frame, FMU_FIELD_INDEX), PLANT_FIELD(hand_body, FMU_FIELD_INDEX),
+    PLANT_FIELD(captured, FMU_FIELD_FLAGS),   PLANT_FIELD(x, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(tgt_R_in_body, FMU_FIELD_DOUBLES), PLANT_FIELD(tgt_p_in_body, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(grasp_local, FMU_FIELD_DOUBLES), PLANT_FIELD(target_inertia, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(P_ref, FMU_FIELD_DOUBLES),    PLANT_FIELD(L_ref, FMU_FIELD_DOUBLES),
+    PLANT_FIELD(Lt_ref, FMU_FIELD_DOUBLES),   PLANT_FIELD(method, FMU_FIELD_INDEX),
+    {NULL, 0, 0, FMU_FIELD_DOUBLES}};
+
+static double norm4(const double q[4]) {
+  return sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+}
+
+/* After ExitInitializationMode: the parameters in range, the target a rigid body, unit
+ * quaternions. */
+static const char *initialised_problem(const plant_vars *d) {
+  double ev[3];
+  const double qb = norm4(d->x + IX_Q0), qt = norm4(d->x + IX_T(d->n) + 3);
+  if (!(d->rtol > 0.0 && d->atol > 0.0 && d->max_step >= 0.0))
+    return "solver.rtol, solver.atol or solver.maxStep out of range";
+  if (d->method < 0 || d->method != find_method(d->method_name))
+    return "the integration method index does not match solver.method";
+  if (!(d->rtol_eff > 0.0 && d->atol_eff > 0.0))
+    return "the effective tolerances are not positive";
+  if (!(d->target_mass > 0.0) || rbd_inertia_physical(&d->target_inertia, ev) != RBD_INERTIA_OK)
+    return "the target's mass or inertia is not that of a rigid body";
+  if (!(fabs(qb - 1.0) < 1e-6) || !(fabs(qt - 1.0) < 1e-6))
+    return "the base or target quaternion in x is not a unit quaternion";
+  return NULL;
+}
+
+/* A candidate state (fmu_model_def.validate_state; n and nx are checked by the layer): the
+ * robot is this FMU's (it never changes after build: byte for byte that of resources/robot.urdf),
+ * the joined model a consistent model of the same tree, the hand frames and bodies in range and
+ * consistent, and once initialised the parameters in range. */
+static int validate_state(const fmu_instance *inst, const void *data, int mode, char *why,
+                          size_t size) {
+  const plant_vars *d = (const plant_vars *)data;
+  const plant_vars *built = (const plant_vars *)inst->vars_at_start;
+  const char *problem = NULL;
+  char msg[200] = "";
+  int k;
+  if (memcmp(&d->robot, &built->robot, sizeof d->robot) != 0)
+    return snprintf(why, size, "robot: not the model of this FMU's resources/robot.urdf"), -1;
+  if (rbd_model_validate(&d->joined, msg, sizeof msg) != 0 ||
+      !rbd_model_same_structure(&d->joined, &d->robot))
+    return snprintf(why, size, "joined: %s", msg[0] ? msg : "another tree than the robot's"), -1;
+  for (k = 0; k < 2; ++k)
+    if (d->hand_frame[k] < 0 || d->hand_frame[k] >= d->robot.nframes ||
+        d->hand_body[k] != d->robot.frames[d->hand_frame[k]].body)
+      return snprintf(why, size, "hand %d: frame %d and body %d are not a link of the robot",
+                      k + 1, d->hand_frame[k], d->hand_body[k]), -1;
+  if (d->method < -1 || d->method >= N_METHODS)
+    return snprintf(why, size, "method: %d is not an integration method index", d->method), -1;
+  if (mode & FMU_INITIALISED_STATES) problem = initialised_problem(d);
+  if (problem) return snprintf(why, size, "%s", problem), -1;
+  return 0;
+}
 
 const fmu_model_def FMU_MODEL = {
     PLANT_MODEL_IDENTIFIER,
@@ -1211,4 +1291,6 @@ const fmu_model_def FMU_MODEL = {
     do_step,
     update_outputs,
     NULL,
+    validate_state,
+    STATE_FIELDS,
 };

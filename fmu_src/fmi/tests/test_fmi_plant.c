@@ -68,8 +68,9 @@ static void test_initialization(void) {
 /* A stop time is enforced when defined; an integrator failure ends the step with a message. */
 static void test_stop_time_and_solver_failure(void) {
   fmi2Component c = api_make("plant3");
-  fmi2ValueReference vms;
+  fmi2ValueReference vms, tau[2];
   double max_step = 1e-12;
+  const double three_four[2] = {3.0, -4.0};
   REQUIRE(c != NULL);
   vms = vr_of(c, "solver.maxStep");
   CHECK_EQ_INT(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 2e-3), fmi2OK);
@@ -78,8 +79,13 @@ static void test_stop_time_and_solver_failure(void) {
   CHECK_EQ_INT(fmi2ExitInitializationMode(c), fmi2OK);
   CHECK_EQ_INT(fmi2DoStep(c, 0.0, 3e-3, fmi2True), fmi2Error);
   CHECK(strstr(last_msg, "beyond the stop time") != NULL);
+  tau[0] = vr_of(c, "tau[1]");
+  tau[1] = vr_of(c, "tau[8]");
+  CHECK_EQ_INT(fmi2SetReal(c, tau, 2, three_four), fmi2OK);
   CHECK_EQ_INT(fmi2DoStep(c, 0.0, 1e-3, fmi2True), fmi2Error);
   CHECK(strstr(last_msg, "ERKStep failed over [0, 0.001]") != NULL);
+  /* the message names the torques the plant was given */
+  CHECK_MSG(strstr(last_msg, "|tau| = 5 N m (max |tau_i| 4 N m)") != NULL, "%s", last_msg);
   fmi2FreeInstance(c);
 }
 
