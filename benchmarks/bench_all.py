@@ -76,8 +76,9 @@ def replay(scn: Any, run_name: str) -> tuple[dict[str, float], int]:
     from cosim.fmu import FmuInstance
 
     tick = _timer_overhead()
-    cache = master._FmuCache(False)
-    plant_f, plans = master._plan_run(scn, run_name, cache, None, {}, {})
+    cache = master.FmuCache(validate=False)
+    planned = master.plan(scn, run_name, cache)
+    plant_f, plans = planned.plant, planned.plans
     plant = FmuInstance(plant_f, "plant")
     rec = master.Recorder(plant, [(p.path.stem, p.diagnostics) for p in plans], 2)
     pout, ptau = plant.real_vector(rec.outputs), plant.real_vector(rec.torques)

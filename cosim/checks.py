@@ -52,7 +52,7 @@ class CheckError(ValueError):
 
 
 class PhasePlanLike(Protocol):
-    """What the checks read of a phase's plan (:class:`cosim.master._PhasePlan`)."""
+    """What the checks read of a phase's plan (:class:`cosim.master.PhasePlan`)."""
 
     index: int
     phase: Phase

@@ -27,12 +27,12 @@ from cosim import columns, manifest
 from cosim.checks import check_memory, check_phase_numbers, rows_every
 from cosim.couplings import DEFAULT_COUPLING
 from cosim.master import (
+    FmuCache,
     PhaseRecord,
     PlannedRun,
     RunError,
     RunInterrupted,
     RunResult,
-    _FmuCache,
     plan,
 )
 from cosim.report import paper_report
@@ -258,7 +258,7 @@ def run_all(scenario: Scenario, runs: list[str], out_dir: Path, *,
     counts = {r: len(scenario.runs[r]) for r in runs}
     for option, keys in (("--controller", controllers), ("--param", phase_parameters)):
         check_phase_numbers(option, [k for k in keys or {} if k], counts)
-    cache = _FmuCache(validate)
+    cache = FmuCache(validate)
     try:
         planned = {name: plan(scenario, name, cache, plant_fmu=plant_fmu,
                               controllers=_of_run(controllers, counts[name]),

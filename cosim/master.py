@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import threading
 import time
 from collections.abc import Callable, Container, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -171,7 +172,8 @@ def resolve_controller(spec: str | Path, directory: Path | None = None) -> Path:
     return path
 
 
-def _unit(v: Any) -> str | None:
+def variable_unit(v: Any) -> str | None:
+    """A model variable's unit: its own, else its declared type's (None: no unit declared)."""
     if v.unit is not None:
         return v.unit
     return v.declaredType.unit if v.declaredType is not None else None
@@ -180,10 +182,10 @@ def _unit(v: Any) -> str | None:
 def _unit_connects(name: str, c: Any, p: Any, unitless: list[tuple[str, str]]) -> bool:
     """Whether the controller's variable c connects to the plant's p by unit: the same unit,
     or none declared on c (then taken as p's and recorded in ``unitless``)."""
-    if _unit(c) is None and _unit(p) is not None:
-        unitless.append((name, _unit(p) or ""))
+    if variable_unit(c) is None and variable_unit(p) is not None:
+        unitless.append((name, variable_unit(p) or ""))
         return True
-    return _unit(c) == _unit(p)
+    return variable_unit(c) == variable_unit(p)
 
 
 def _name_list(names: list[tuple[str, str]]) -> str:
@@ -227,15 +229,17 @@ def check_connection(plant: LoadedFmu, ctrl: LoadedFmu) -> tuple[list[str], list
                 f"{name}: input '{n}' is {c.type}; controller inputs must be Real")
         if not _unit_connects(n, c, p, unitless):
             raise ConnectionMismatchError(
-                f"{name}: input '{n}' is in '{_unit(c)}', the plant output in '{_unit(p)}'")
+                f"{name}: input '{n}' is in '{variable_unit(c)}', the plant output in "
+                f"'{variable_unit(p)}'")
     torques = plant.names("input")
     for n in torques:
         c = cv.get(n)
         if c is None or c.causality != "output":
             raise ConnectionMismatchError(f"{name}: has no output '{n}' to drive the plant input")
         if c.type != "Real" or not _unit_connects(n, c, pv[n], unitless):
-            raise ConnectionMismatchError(f"{name}: output '{n}' must be Real in '{_unit(pv[n])}', "
-                                   f"is {c.type} in '{_unit(c)}'")
+            raise ConnectionMismatchError(f"{name}: output '{n}' must be Real in "
+                                          f"'{variable_unit(pv[n])}', is {c.type} in "
+                                          f"'{variable_unit(c)}'")
     if unitless:
         log.warning("%s: %d variable(s) declare no unit and are connected in the plant's "
                     "units: %s", name, len(unitless), _name_list(unitless))
@@ -306,34 +310,76 @@ def _warn_without_feedthrough(ctrl: LoadedFmu, torques: list[str]) -> None:
                     "act one period late", ctrl.path.name)
 
 
-class _FmuCache:
-    """Load each FMU file once per run (validated once per file content: cosim.validation)."""
+class FmuCache:
+    """The loaded FMUs of a caller, by file: each file is unzipped, its model description read
+    (and, with ``validate``, validated: once per file content, :mod:`cosim.validation`) once,
+    then reused by every run planned with the cache.
 
-    def __init__(self, validate: bool) -> None:
+    A :class:`~cosim.fmu.LoadedFmu` is only the file, its unzip folder and the parsed
+    description; it holds no library handle (fmpy loads the binary for each instance and unloads
+    it when the instance is freed), and nothing of a run changes it. So a run still gets FMU
+    instances of its own, and reusing the cache changes no result. A file that changes on disk
+    (another size or modification time) is loaded again. ``loads`` counts the files loaded.
+    Whoever makes the cache owns it: :meth:`cleanup` (or ``with FmuCache() as cache:``)
+    removes the unzip folders once no run needs them. Safe to share between threads."""
+
+    def __init__(self, validate: bool = True) -> None:
         self.validate = validate
-        self._loaded: dict[Path, LoadedFmu] = {}
+        self.loads = 0
+        self._loaded: dict[Path, tuple[tuple[int, int], LoadedFmu]] = {}
+        self._stale: list[LoadedFmu] = []  # replaced by a newer file: removed at cleanup
+        self._lock = threading.Lock()
 
-    def get(self, path: Path) -> LoadedFmu:
-        path = path.resolve()
-        if path not in self._loaded:
+    def get(self, path: str | Path) -> LoadedFmu:
+        """The loaded FMU of a file (loaded now if it is not yet, or changed since)."""
+        path = Path(path).resolve()
+        with self._lock:
+            try:
+                st = path.stat()
+            except OSError:
+                raise FileNotFoundError(f"FMU not found: {path}") from None
             if not path.is_file():
                 raise FileNotFoundError(f"FMU not found: {path}")
-            try:
-                problems = validate_fmu(str(path)) if self.validate else []
-                loaded = load_fmu(path)
-            except FmuError:
-                raise
-            except Exception as e:  # noqa: BLE001 - fmpy's errors for what is not an FMU vary
-                raise FmuError(f"{path} is not an FMU ({type(e).__name__}: {e})") from None
-            if problems:
-                loaded.cleanup()
-                raise FmuError(f"{path.name} does not validate: " + "; ".join(problems))
-            self._loaded[path] = loaded
-        return self._loaded[path]
+            signature = (st.st_size, st.st_mtime_ns)
+            known = self._loaded.get(path)
+            if known is not None and known[0] == signature:
+                return known[1]
+            loaded = self._load(path)
+            if known is not None:
+                self._stale.append(known[1])
+            self._loaded[path] = (signature, loaded)
+            return loaded
+
+    def _load(self, path: Path) -> LoadedFmu:
+        try:
+            problems = validate_fmu(str(path)) if self.validate else []
+            loaded = load_fmu(path)
+        except FmuError:
+            raise
+        except Exception as e:  # noqa: BLE001 - fmpy's errors for what is not an FMU vary
+            raise FmuError(f"{path} is not an FMU ({type(e).__name__}: {e})") from None
+        if problems:
+            loaded.cleanup()
+            raise FmuError(f"{path.name} does not validate: " + "; ".join(problems))
+        self.loads += 1
+        return loaded
+
+    def __len__(self) -> int:
+        return len(self._loaded)
 
     def cleanup(self) -> None:
-        for f in self._loaded.values():
-            f.cleanup()
+        """Remove every unzip folder; the cache is empty after (and may be used again)."""
+        with self._lock:
+            for f in [*(f for _, f in self._loaded.values()), *self._stale]:
+                f.cleanup()
+            self._loaded.clear()
+            self._stale.clear()
+
+    def __enter__(self) -> FmuCache:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.cleanup()
 
 
 Predicate = Callable[[np.ndarray], bool]
@@ -352,8 +398,8 @@ def _predicate(name: str, tol: float, index: dict[str, int]) -> Predicate:
 
 
 @dataclass
-class _PhasePlan:
-    """One phase, resolved and connected before the run starts."""
+class PhasePlan:
+    """One phase, resolved and connected before the run starts (:func:`plan_phases`)."""
 
     index: int                    # 1-based
     phase: Phase
@@ -373,7 +419,7 @@ class PlannedRun:
     scenario: Scenario
     name: str
     plant: LoadedFmu
-    plans: list[_PhasePlan]
+    plans: list[PhasePlan]
     coupling: str = DEFAULT_COUPLING
 
     @property
@@ -390,17 +436,30 @@ class PlannedRun:
         return out
 
     def run(self, progress: bool = True) -> RunResult:
-        return _Simulation(self.scenario, self.name, self.plant, self.plans, progress,
-                           coupling=self.coupling).run()
+        return simulate(self.scenario, self.name, self.plant, self.plans, progress=progress,
+                        coupling=self.coupling)
 
 
-def plan(scenario: Scenario, run_name: str, cache: _FmuCache, *,
+def simulate(source: ParameterSource, run_name: str, plant: LoadedFmu, plans: list[PhasePlan],
+             *, progress: bool = True, start_time: float = 0.0,
+             coupling: str = DEFAULT_COUPLING) -> RunResult:
+    """Run planned phases (:func:`plan_phases`) from ``start_time``: a new plant instance through
+    every phase, a new controller instance per phase, parameters from ``source``. Raises
+    :class:`RunError` (its ``result`` holds the rows computed) if a step or a call fails."""
+    return _Simulation(source, run_name, plant, plans, progress, start_time,
+                       coupling=coupling).run()
+
+
+def plan(scenario: Scenario, run_name: str, cache: FmuCache, *,
          plant_fmu: str | Path | None = None,
          controllers: dict[int, str | Path] | None = None,
          phase_parameters: dict[int, dict[str, Any]] | None = None,
          coupling: str = DEFAULT_COUPLING) -> PlannedRun:
     """Plan one of the scenario's runs and check everything before it runs (arguments as for
-    :func:`run`; the FMUs from ``cache``)."""
+    :func:`run`): the phases named exist, the FMUs connect, the robot models agree, the table
+    fits in memory, the FMUs accept their parameters (the dry pass) and the grasp points are
+    within reach. The FMUs come from ``cache``, which the caller keeps (and cleans up) for as
+    long as the planned run is used."""
     if run_name not in scenario.runs:
         raise KeyError(f"unknown run '{run_name}'; the scenario has {sorted(scenario.runs)}")
     if coupling not in COUPLINGS:
@@ -420,27 +479,31 @@ def run(
     progress: bool = True,
     validate: bool = True,
     coupling: str = DEFAULT_COUPLING,
+    cache: FmuCache | None = None,
 ) -> RunResult:
     """Run one of the scenario's runs; returns the result table as a pandas DataFrame.
 
     controllers: phase index (1-based; 0 = every phase) -> FMU path or identifier that replaces
     the phase's controller. phase_parameters: phase index (0 = all) -> extra FMU parameters.
     coupling: one of COUPLINGS (the module's docstring gives their call sequences). Every check
-    of :mod:`cosim.checks` is made before the run starts."""
-    cache = _FmuCache(validate)
+    of :mod:`cosim.checks` is made before the run starts.
+
+    cache: the FMUs loaded by earlier runs (:class:`FmuCache`; its own ``validate`` applies, not
+    this one); the caller owns it and the run leaves it as it is. Without it, the FMUs are
+    loaded for this run and removed after it."""
+    fmus = FmuCache(validate) if cache is None else cache
     try:
-        return plan(scenario, run_name, cache, plant_fmu=plant_fmu, controllers=controllers,
+        return plan(scenario, run_name, fmus, plant_fmu=plant_fmu, controllers=controllers,
                     phase_parameters=phase_parameters, coupling=coupling).run(progress)
     finally:
-        cache.cleanup()
+        if cache is None:
+            fmus.cleanup()
 
 
-def _plan_run(scenario: Scenario, run_name: str, cache: _FmuCache, plant_fmu: str | Path | None,
+def _plan_run(scenario: Scenario, run_name: str, cache: FmuCache, plant_fmu: str | Path | None,
               controllers: dict[int, str | Path],
-              phase_parameters: dict[int, dict[str, Any]]) -> tuple[LoadedFmu, list[_PhasePlan]]:
-    """The plant FMU and every phase's plan of a scenario's run, checked before anything runs:
-    the phases named exist, the FMUs connect, the robot models agree, the table fits in memory,
-    the FMUs accept their parameters (the dry pass) and the grasp points are within reach."""
+              phase_parameters: dict[int, dict[str, Any]]) -> tuple[LoadedFmu, list[PhasePlan]]:
+    """The plant FMU and every phase's plan of a scenario's run, checked (see :func:`plan`)."""
     phases = scenario.runs[run_name]
     for option, keys in (("--controller", controllers), ("--param", phase_parameters)):
         checks.check_phase_numbers(option, [k for k in keys if k], {run_name: len(phases)})
@@ -449,7 +512,7 @@ def _plan_run(scenario: Scenario, run_name: str, cache: _FmuCache, plant_fmu: st
         raise FileNotFoundError(f"plant FMU not found: {plant_file}")
     plant_f = cache.get(plant_file)
     _check_robot(plant_f, scenario)
-    plans = _plan_phases(phases, plant_f, cache, scenario.period, controllers, phase_parameters)
+    plans = plan_phases(phases, plant_f, cache, scenario.period, controllers, phase_parameters)
     checks.check_robot_models(plant_f, plans)
     checks.check_memory({run_name: checks.table_shape(plant_f, plans)})
     y, index = checks.dry_start(plant_f, scenario.plant_parameters(), plans,
@@ -459,11 +522,18 @@ def _plan_run(scenario: Scenario, run_name: str, cache: _FmuCache, plant_fmu: st
     return plant_f, plans
 
 
-def _plan_phases(phases: list[Phase], plant_f: LoadedFmu, cache: _FmuCache, h: float,
-                 controllers: dict[int, str | Path],
-                 phase_parameters: dict[int, dict[str, Any]]) -> list[_PhasePlan]:
-    """Resolve and connect every phase's controller before anything runs."""
-    plans: list[_PhasePlan] = []
+def plan_phases(phases: list[Phase], plant_f: LoadedFmu, cache: FmuCache, h: float,
+                controllers: Mapping[int, str | Path] | None = None,
+                phase_parameters: Mapping[int, dict[str, Any]] | None = None
+                ) -> list[PhasePlan]:
+    """Resolve and connect every phase's controller before anything runs: the FMU (the phase's
+    own, or ``controllers``: phase (1-based; 0 = every phase) -> FMU path or identifier) from
+    ``cache``, its connection to the plant (:func:`check_connection`) and exchange order, its
+    parameters (the phase's, then ``phase_parameters`` of phase 0, then of the phase: each must
+    be a variable of the FMU, in range) and its number of periods of ``h``."""
+    controllers = controllers or {}
+    phase_parameters = phase_parameters or {}
+    plans: list[PhasePlan] = []
     connections: dict[Path, tuple[list[str], list[str]]] = {}  # checked once per FMU file
     for i, ph in enumerate(phases, start=1):
         path = resolve_controller(controllers.get(i, controllers.get(0, ph.controller)))
@@ -484,7 +554,7 @@ def _plan_phases(phases: list[Phase], plant_f: LoadedFmu, cache: _FmuCache, h: f
         checks.check_parameter_values(cf, extra, where)
         diagnostics = [n for n in cf.names("output") if n not in torques]
         steps = checks.steps_of(ph.duration, h, f"phase {i} ({ph.name})")
-        plans.append(_PhasePlan(i, ph, path, cf, inputs, diagnostics, extra, steps, exchange))
+        plans.append(PhasePlan(i, ph, path, cf, inputs, diagnostics, extra, steps, exchange))
     return plans
 
 
@@ -608,7 +678,7 @@ class Recorder:
         return self._pbool
 
 
-def controller_start_parameters(source: ParameterSource, plan: _PhasePlan, y: np.ndarray,
+def controller_start_parameters(source: ParameterSource, plan: PhasePlan, y: np.ndarray,
                                 index: Mapping[str, int]) -> dict[str, Any]:
     """The parameters a phase's controller is initialised with: the source's (the scenario's,
     the goals from the plant outputs ``y`` at the phase start, ``index``: name -> position in
@@ -707,7 +777,7 @@ class _Simulation:
     """One run: the plant instance through every phase, a controller instance per phase."""
 
     def __init__(self, scenario: ParameterSource, run_name: str, plant_f: LoadedFmu,
-                 plans: list[_PhasePlan], progress: bool, start_time: float = 0.0, *,
+                 plans: list[PhasePlan], progress: bool, start_time: float = 0.0, *,
                  coupling: str = DEFAULT_COUPLING) -> None:
         self.scenario = scenario
         self.name = run_name
@@ -782,7 +852,7 @@ class _Simulation:
         message = f"run '{self.name}' {how} at t={self.t:.4f} s: {reason}{applied}"
         return (RunInterrupted if interrupted else RunError)(message, self.result)
 
-    def _start_controller(self, plan: _PhasePlan, y: np.ndarray) -> FmuInstance:
+    def _start_controller(self, plan: PhasePlan, y: np.ndarray) -> FmuInstance:
         """The phase's controller, initialised at t with its parameters."""
         ctrl = FmuInstance(plan.fmu, f"controller{plan.index}")
         self.ctrl = ctrl
@@ -791,7 +861,7 @@ class _Simulation:
         ctrl.initialize(start_time=self.t, parameters=params)
         return ctrl
 
-    def _link(self, plan: _PhasePlan, ctrl: FmuInstance) -> _Link:
+    def _link(self, plan: PhasePlan, ctrl: FmuInstance) -> _Link:
         fmus = {"plant": self.plant, "controller": ctrl}
         hops = [(fmus[src], fmus[src].real_vector(names), fmus[dst], fmus[dst].real_vector(names))
                 for src, dst, names in plan.exchange]
@@ -801,7 +871,7 @@ class _Simulation:
                      self.rec.diagnostic_columns(plan.path.stem, plan.diagnostics),
                      np.full(len(plan.diagnostics), np.nan))
 
-    def _phase(self, plan: _PhasePlan) -> None:
+    def _phase(self, plan: PhasePlan) -> None:
         ph, plant, rec = plan.phase, self.plant, self.rec
         record = PhaseRecord(plan.index, ph.name, str(plan.path), t_start=self.t,
                              row_start=rec.row, coupling=self.coupling)
@@ -835,7 +905,7 @@ class _Simulation:
             plant.set_boolean("grasp", ev == "grasp")
         record.wall_time = time.perf_counter() - t_phase
 
-    def _periods(self, link: _Link, plan: _PhasePlan, record: PhaseRecord,
+    def _periods(self, link: _Link, plan: PhasePlan, record: PhaseRecord,
                  until: Predicate | None) -> None:
         """A phase's periods one by one through :attr:`_period` (any coupling, an ``until``
         predicate)."""
@@ -854,7 +924,7 @@ class _Simulation:
             if k % 200 == 199:
                 self.bar.update(200)
 
-    def _periods_prepared(self, pp: _OrderedPeriod, plan: _PhasePlan,
+    def _periods_prepared(self, pp: _OrderedPeriod, plan: PhasePlan,
                           record: PhaseRecord) -> None:
         """A phase's dependency-ordered periods with every FMI call prepared (_OrderedPeriod):
         per period the row's pointers moved, its time written, the calls made; the time in the

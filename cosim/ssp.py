@@ -38,14 +38,14 @@ import numpy as np
 from cosim import __version__
 from cosim.fmu import FmuError, FmuInstance, LoadedFmu
 from cosim.master import (
+    FmuCache,
+    PhasePlan,
     RunError,
-    _FmuCache,
-    _PhasePlan,
-    _plan_run,
-    _unit,
     check_connection,
     controller_start_parameters,
+    plan,
     run,
+    variable_unit,
 )
 from cosim.results import replace_atomic
 from cosim.scenario import Phase, Scenario
@@ -100,7 +100,7 @@ def _plant_start(scenario: Scenario, run_name: str, phase: int, plant_f: LoadedF
     return float(end["time"]), values
 
 
-def _controller_start(scenario: Scenario, plan: _PhasePlan, plant_f: LoadedFmu,
+def _controller_start(scenario: Scenario, plan: PhasePlan, plant_f: LoadedFmu,
                       plant_values: Mapping[str, Value], t0: float) -> dict[str, Value]:
     """The controller's parameters as the master sets them: from the plant's outputs after it
     is initialised with ``plant_values`` at ``t0``."""
@@ -116,7 +116,7 @@ def _controller_start(scenario: Scenario, plan: _PhasePlan, plant_f: LoadedFmu,
 
 def _connectors(fmu: LoadedFmu, inputs: Container[str]) -> list[Connector]:
     """Every output of the FMU and the given inputs, in description order."""
-    return [Connector(v.name, v.causality, v.type if v.type in TYPES else None, _unit(v))
+    return [Connector(v.name, v.causality, v.type if v.type in TYPES else None, variable_unit(v))
             for v in fmu.model_description.modelVariables
             if v.causality == "output" or (v.causality == "input" and v.name in inputs)]
 
@@ -127,7 +127,7 @@ def _parameters(fmu: LoadedFmu, values: Mapping[str, Value]) -> list[Parameter]:
         v = fmu.variables[name]
         if v.type not in TYPES:
             raise FmuError(f"{fmu.path.name}: parameter '{name}' is {v.type}, not one of {TYPES}")
-        out.append(Parameter(name, v.type, value, _unit(v)))
+        out.append(Parameter(name, v.type, value, variable_unit(v)))
     return out
 
 
@@ -171,37 +171,38 @@ def export_ssp(scenario: Scenario, run_name: str, out: str | Path, *, phase: int
         raise ValueError(f"--phase {phase}: run '{run_name}' has phases 1..{len(phases)}")
     run_kwargs: dict[str, Any] = {"plant_fmu": plant_fmu, "controllers": controllers or {},
                                   "phase_parameters": phase_parameters or {}}
-    cache = _FmuCache(validate)
+    cache = FmuCache(validate)
     try:
-        plant_f, plans = _plan_run(scenario, run_name, cache, **run_kwargs)
-        plan = plans[phase - 1]
+        planned = plan(scenario, run_name, cache, **run_kwargs)
+        plant_f, phase_plan = planned.plant, planned.plans[phase - 1]
         t0, plant_values = _plant_start(scenario, run_name, phase, plant_f, run_kwargs)
-        ctrl_values = _controller_start(scenario, plan, plant_f, plant_values, t0)
-        inputs, torques = check_connection(plant_f, plan.fmu)
+        ctrl_values = _controller_start(scenario, phase_plan, plant_f, plant_values, t0)
+        inputs, torques = check_connection(plant_f, phase_plan.fmu)
         files = {plant_f.path.resolve(): f"resources/{plant_f.path.name}",
-                 plan.path.resolve(): f"resources/{plan.path.name}"}
+                 phase_plan.path.resolve(): f"resources/{phase_plan.path.name}"}
         if len(set(files.values())) < 2:
             raise SspError(f"the plant and the controller FMU have the same file name "
-                           f"{plan.path.name}")
-        ph = plan.phase
+                           f"{phase_plan.path.name}")
+        ph = phase_plan.phase
         origin = scenario.path.name if scenario.path else "a scenario"
         system = System(
             name=run_name if len(phases) == 1 else f"{run_name}_{ph.name}",
             description=f"run '{run_name}' of {origin}, phase {phase} of {len(phases)} "
-                        f"({ph.name}): {plan.path.stem} for {ph.duration:g} s",
+                        f"({ph.name}): {phase_plan.path.stem} for {ph.duration:g} s",
             components=[
                 Component(PLANT, files[plant_f.path.resolve()], _connectors(plant_f, torques)),
-                Component(CONTROLLER, files[plan.path.resolve()], _connectors(plan.fmu, inputs)),
+                Component(CONTROLLER, files[phase_plan.path.resolve()],
+                          _connectors(phase_plan.fmu, inputs)),
             ],
             connections=[Connection(PLANT, n, CONTROLLER, n) for n in inputs]
             + [Connection(CONTROLLER, n, PLANT, n) for n in torques],
             start_time=t0, stop_time=t0 + ph.duration, step_size=scenario.period,
-            units=_unit_definitions([plant_f, plan.fmu]),
+            units=_unit_definitions([plant_f, phase_plan.fmu]),
             origin={"scenario": origin, "run": run_name, "phase": str(phase),
                     "phases": str(len(phases)), "phaseName": ph.name},
         )
         result = Exported(Path(out), system, _parameters(plant_f, plant_values),
-                          _parameters(plan.fmu, ctrl_values), _notes(phases, phase))
+                          _parameters(phase_plan.fmu, ctrl_values), _notes(phases, phase))
         _write_archive(result, files)
         return result
     finally:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.fmu import LoadedFmu
-from cosim.master import RunError, RunResult, _FmuCache, _plan_phases, _Simulation, _unit
+from cosim.master import FmuCache, RunError, RunResult, plan_phases, simulate, variable_unit
 from cosim.scenario import Phase
 from cosim.ssd import SSD_FILE, Component, Connection, Connector, SspError, System, Value
 from cosim.ssd_read import read_system
@@ -63,7 +63,7 @@ class SspRun:
         if not zipfile.is_zipfile(self.path):
             raise SspError(f"{self.path}: not an SSP archive (not a zip file)")
         self._tmp = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
-        self._cache = _FmuCache(validate)
+        self._cache = FmuCache(validate)
         try:
             self._open(step)
         except (SspError, zipfile.BadZipFile) as e:
@@ -83,7 +83,7 @@ class SspRun:
         connected = check_system(comps, self.system.connections, fmus)
         phase = Phase(self.system.origin.get("phaseName", self.system.name),
                       str(files[CONTROLLER]), stop - self.start_time)
-        [self._plan] = _plan_phases([phase], fmus[PLANT], self._cache, self.period, {}, {})
+        [self._plan] = plan_phases([phase], fmus[PLANT], self._cache, self.period)
         self._plan.inputs = [n for n in self._plan.inputs if n in connected]
         self._plant = fmus[PLANT]
         self._source = _SspParameters(self.path, self.period,
@@ -105,10 +105,9 @@ class SspRun:
     def run(self, progress: bool = True) -> RunResult:
         """Run the system; the result as a scenario run's (controller: ``FILE.ssp/resources/
         x.fmu``)."""
-        sim = _Simulation(self._source, self.name, self._plant, [self._plan], progress,
-                          start_time=self.start_time)
         try:
-            result = sim.run()
+            result = simulate(self._source, self.name, self._plant, [self._plan],
+                              progress=progress, start_time=self.start_time)
         except RunError as e:
             self._label(e.result)
             raise
@@ -182,9 +181,9 @@ def _check_connector(comp: str, con: Connector, fmu: LoadedFmu) -> None:
         raise SspError(f"{where} is an {con.kind}, the FMU variable an {v.causality}")
     if con.type is not None and con.type != v.type:
         raise SspError(f"{where} is {con.type}, the FMU variable {v.type}")
-    if con.unit is not None and con.unit != _unit(v):
+    if con.unit is not None and con.unit != variable_unit(v):
         raise SspError(f"unit mismatch: {where} is in '{con.unit}', the FMU variable in "
-                       f"'{_unit(v)}'")
+                       f"'{variable_unit(v)}'")
 
 
 def _end(comps: Mapping[str, dict[str, Connector]], fmus: Mapping[str, LoadedFmu],
@@ -212,7 +211,7 @@ def _check_connection(comps: Mapping[str, dict[str, Connector]],
     if (s.kind, d.kind) != ("output", "input") or src == dst:
         raise SspError(f"connection {k} must join an output of one component to an input of "
                        "the other")
-    units = (_unit(fmus[src].variables[s.name]), _unit(fmus[dst].variables[d.name]))
+    units = (variable_unit(fmus[src].variables[s.name]), variable_unit(fmus[dst].variables[d.name]))
     if units[0] != units[1]:
         raise SspError(f"unit mismatch: connection {k} joins '{units[0]}' to '{units[1]}'")
     if s.name != d.name:
@@ -258,8 +257,8 @@ def parameter_values(comp: Component, fmu: LoadedFmu) -> dict[str, Value]:
             raise SspError(f"{where}: the FMU variable is an {v.causality}, which takes no value")
         if p.type != v.type:
             raise SspError(f"{where} is {p.type}, the FMU variable {v.type}")
-        if p.type == "Real" and p.unit is not None and p.unit != _unit(v):
+        if p.type == "Real" and p.unit is not None and p.unit != variable_unit(v):
             raise SspError(f"unit mismatch: {where} is in '{p.unit}', the FMU variable in "
-                           f"'{_unit(v)}'")
+                           f"'{variable_unit(v)}'")
         out[p.name] = p.value
     return out
