@@ -7,9 +7,16 @@ by default, a ``LocalCluster`` on 127.0.0.1 with one single-threaded worker proc
 Workers need the ``cosim`` package, not the client's files: the FMUs and the robot file go to
 each worker once, as bytes in a :class:`FileShipper` worker plugin that writes them into the
 worker's local directory when it starts (or joins later), and every case of that worker uses
-those copies. The FMUs are validated once, on the client, before the first case; a case then
-runs the master's public ``run()`` without validation (what it still does per case is unzip
-and read the model descriptions, a few tens of ms against seconds of simulation).
+those copies. The FMUs are validated once, on the client, before the first case. The plugin
+also holds the worker's :class:`cosim.master.FmuCache`: each FMU is unzipped and its model
+description read once per worker process, by its first case; every case then runs the
+master's public ``run()`` with that cache (and without validation), on FMU instances of its
+own. The plugin is registered under a name of its own for each sweep and removed at the end,
+which removes the unzipped FMUs too (as does a worker that closes).
+
+A case's key (what a rerun skips by) is a hash of its scenario, runs, controller parameters,
+kept metrics and, for each FMU, its GUID and the SHA-256 of its file: a rebuilt FMU is a new
+file, so its cases run again even if its description (and so its GUID) did not change.
 
 Python API::
 
@@ -19,6 +26,7 @@ Python API::
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -40,12 +48,11 @@ import pandas as pd
 from distributed import Client, Future, LocalCluster, as_completed, get_worker
 from distributed.diagnostics.plugin import WorkerPlugin
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 from tqdm import tqdm
 
 from cosim import sweep_spec
-from cosim.fmu import FmuError, LoadedFmu, load_fmu
-from cosim.master import check_connection, resolve_controller
+from cosim.fmu import FmuError
+from cosim.master import FmuCache, check_connection, resolve_controller
 from cosim.paths import fmu_dir
 from cosim.scenario import ScenarioError
 from cosim.sweep_case import DONE, CaseOutcome, CaseTask, run_case
@@ -59,6 +66,7 @@ from cosim.sweep_store import (
     write_bytes_atomic,
     write_json_atomic,
 )
+from cosim.validation import file_sha256, validate_fmu
 
 log = logging.getLogger(__name__)
 #: State-machine events a LocalCluster worker keeps for debugging. They hold the cases' tasks:
@@ -79,10 +87,6 @@ class SweepInterrupted(KeyboardInterrupt):
 
 # ---- the files a sweep needs, by content ----------------------------------------------------
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 @dataclass
 class FileSet:
     """The FMUs and the robot file of a sweep; a file id is the sha256 of the file's bytes."""
@@ -94,25 +98,26 @@ class FileSet:
     def add(self, path: Path, fmu: bool = True) -> str:
         path = Path(path).resolve()
         if path not in self._ids:
-            fid = _sha256(path)
+            fid = file_sha256(path)
             self._ids[path] = fid
             self.paths.setdefault(fid, path)
             if fmu:
                 self.guids[fid] = read_model_description(str(path)).guid
         return self._ids[path]
 
-    def identity(self, fid: str) -> str:
-        """What a case's key holds of a file: an FMU's GUID, other files' content hash."""
-        return self.guids.get(fid, fid)
+    def identity(self, fid: str) -> str | dict[str, str]:
+        """What a case's key holds of a file: its content hash, and an FMU's GUID."""
+        return {"guid": self.guids[fid], "sha256": fid} if fid in self.guids else fid
 
     def payload(self) -> dict[str, tuple[str, bytes]]:
         return {fid: (p.name, p.read_bytes()) for fid, p in self.paths.items()}
 
     def validate(self) -> None:
-        """fmpy's validation of every FMU, once (the workers then run without it)."""
+        """fmpy's validation of every FMU, once per content (:mod:`cosim.validation`; the
+        workers then run without it)."""
         for fid, path in self.paths.items():
             if fid in self.guids:
-                problems = validate_fmu(str(path))
+                problems = validate_fmu(path, sha256=fid)
                 if problems:
                     raise SweepError(f"{path.name} does not validate: " + "; ".join(problems))
 
@@ -124,12 +129,14 @@ class FileSet:
 
 class FileShipper(WorkerPlugin):
     """Writes the sweep's files into the worker's local directory when the worker starts (or
-    joins); tasks find them by file id in :attr:`paths`."""
+    joins); tasks find them by file id in :attr:`paths`, and load the FMUs through
+    :attr:`cache`, the worker's own (made at setup, cleaned up at teardown)."""
 
     def __init__(self, files: dict[str, tuple[str, bytes]], name: str) -> None:
         self.name = name
         self.files = files
         self.paths: dict[str, Path] = {}
+        self.cache: FmuCache | None = None
 
     def setup(self, worker: Any) -> None:
         root = Path(worker.local_directory) / "cosim_files"
@@ -138,12 +145,18 @@ class FileShipper(WorkerPlugin):
             if not path.exists() or path.stat().st_size != len(data):
                 write_bytes_atomic(data, path)
             self.paths[fid] = path
+        self.cache = FmuCache(validate=False)  # validated on the client
+
+    def teardown(self, worker: Any) -> None:
+        if self.cache is not None:
+            self.cache.cleanup()
 
 
 def run_on_worker(task: CaseTask, plugin: str) -> CaseOutcome:
     """The Dask task of one case."""
     worker = get_worker()
-    out = run_case(task, worker.plugins[plugin].paths)
+    shipper: FileShipper = worker.plugins[plugin]
+    out = run_case(task, shipper.paths, shipper.cache)
     out.row["worker"] = str(worker.address)
     return out
 
@@ -232,9 +245,8 @@ def plan(spec: SweepSpec, plant_fmu: str | Path | None = None,
 def check_connections(p: Plan) -> None:
     """Up-front, before any case runs: every controller of every run connects to the plant
     (:func:`cosim.master.check_connection`) and has the parameters the axes set."""
-    loaded: dict[str, LoadedFmu] = {}
     checked: set[tuple[str, str, tuple[str, ...]]] = set()
-    try:
+    with FmuCache(validate=False) as cache:  # validated by FileSet.validate
         for t in p.tasks:
             if t is None:
                 continue
@@ -245,21 +257,15 @@ def check_connections(p: Plan) -> None:
                     if (t.plant, fid, names) in checked:
                         continue
                     checked.add((t.plant, fid, names))
-                    for f in (t.plant, fid):
-                        if f not in loaded:
-                            loaded[f] = load_fmu(p.files.paths[f])
-                    ctrl = loaded[fid]
+                    plant, ctrl = (cache.get(p.files.paths[f]) for f in (t.plant, fid))
                     try:
-                        check_connection(loaded[t.plant], ctrl)
+                        check_connection(plant, ctrl)
                     except FmuError as e:
                         raise SweepError(f"run {run}, phase {i}: {e}") from None
                     missing = [n for n in names if n not in ctrl.variables]
                     if missing:
                         raise SweepError(f"run {run}, phase {i}: {ctrl.path.name} has no "
                                          f"parameter(s) {missing}")
-    finally:
-        for f in loaded.values():
-            f.cleanup()
 
 
 def check_metrics(spec: SweepSpec, row: dict[str, Any]) -> None:
@@ -443,7 +449,8 @@ def _execute(p: Plan, store: CaseStore, pending: list[CaseTask], bar: tqdm,
     """Run the pending cases on Dask: 'complete', or 'interrupted' (Ctrl-C, SIGTERM)."""
     with _sigterm_as_interrupt(), dask_client(scheduler, workers) as client:
         extra["workers"] = len(client.scheduler_info().get("workers", {}))
-        plugin = f"cosim-files-{_hash(sorted(p.files.paths))}"
+        # a name of this sweep's own: another sweep on the cluster has its own plugin and cache
+        plugin = f"cosim-files-{_hash(sorted(p.files.paths))}-{uuid.uuid4().hex[:8]}"
         client.register_plugin(FileShipper(p.files.payload(), plugin), name=plugin)
         loop = _Run(client, plugin, store, pending, bar, p.spec)
         try:
@@ -453,6 +460,9 @@ def _execute(p: Plan, store: CaseStore, pending: list[CaseTask], bar: tqdm,
                 store.flush()
                 loop.cancel()
             return "interrupted"
+        finally:
+            with _no_interrupts(), contextlib.suppress(Exception):  # the cluster may be gone
+                client.unregister_worker_plugin(plugin)  # the workers' teardown: their caches
     return "complete"
 
 

@@ -1,5 +1,6 @@
 """One case of a sweep, as it runs on a worker: the master's public :func:`cosim.master.run` for
-each of the case's runs, then one row of metrics.
+each of the case's runs, with the FMUs the worker has loaded (its :class:`cosim.master.FmuCache`),
+then one row of metrics.
 
 A case is plain data (:class:`CaseTask`): the scenario's validated data, the runs, and the FMUs
 and the robot file by *file id* (the sha256 of their bytes), which the worker maps to its own
@@ -33,7 +34,7 @@ from typing import Any
 from cosim import master
 from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
-from cosim.master import RunError, RunResult
+from cosim.master import FmuCache, RunError, RunResult
 from cosim.report import arm2_motion, torque_below
 from cosim.summary import summarize
 
@@ -69,8 +70,9 @@ class CaseTask:
 @dataclass
 class CaseOutcome:
     """A case's row (status, reason, metrics; wall_time_s: the whole case on its worker,
-    run_wall_s: inside the master's runs, fmu_time_s: in FMU calls) and, if asked for, its
-    series (Parquet bytes per run)."""
+    run_wall_s: inside the master's runs, fmu_time_s: in FMU calls, fmu_loads: the FMU files
+    the case loaded, 0 when its worker had them all already) and, if asked for, its series
+    (Parquet bytes per run)."""
 
     row: dict[str, Any]
     series: dict[str, bytes] = field(default_factory=dict)
@@ -133,10 +135,16 @@ def _series(result: RunResult, every: int) -> bytes:
     return buf.getvalue()
 
 
-def run_case(task: CaseTask, files: Mapping[str, Path]) -> CaseOutcome:
-    """Run a case's runs with the FMUs in ``files`` (file id -> local path); never raises for a
-    failing run: the row says what happened."""
+def run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache | None = None
+             ) -> CaseOutcome:
+    """Run a case's runs with the FMUs in ``files`` (file id -> local path), loaded through
+    ``cache`` (the caller's, kept loaded; None: loaded for this case and removed after it);
+    never raises for a failing run: the row says what happened."""
+    if cache is None:
+        with FmuCache(validate=False) as own:
+            return run_case(task, files, own)
     t0 = time.perf_counter()
+    loads = cache.loads
     robot = files[task.robot]
     data = {**task.scenario, "robot": robot.name}
     scn = scenario_mod.validate(data, path=robot.parent / "scenario.toml")
@@ -150,8 +158,7 @@ def run_case(task: CaseTask, files: Mapping[str, Path]) -> CaseOutcome:
         try:
             res = master.run(scn, run, plant_fmu=files[task.plant], controllers=controllers,
                              phase_parameters=task.phase_parameters.get(run, {}),
-                             progress=False,
-                             validate=False)
+                             progress=False, cache=cache)
         except RunError as e:
             errors.append(f"{run}: {e}")
             if task.keep_series and len(e.result.table):
@@ -177,5 +184,5 @@ def run_case(task: CaseTask, files: Mapping[str, Path]) -> CaseOutcome:
     row = {"key": task.key, "status": status, "reason": reason,
            **select(metrics, task.metrics),
            "wall_time_s": time.perf_counter() - t0, "run_wall_s": run_wall,
-           "fmu_time_s": fmu_time}
+           "fmu_time_s": fmu_time, "fmu_loads": cache.loads - loads}
     return CaseOutcome(row, series)

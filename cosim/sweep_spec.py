@@ -33,6 +33,7 @@ import numpy as np
 from cosim import scenario as scenario_mod
 from cosim.paths import SCENARIOS
 from cosim.scenario import Scenario, ScenarioError
+from cosim.sweep_store import HEAD, STATE, TAIL
 
 
 class SweepError(ValueError):
@@ -42,8 +43,7 @@ class SweepError(ValueError):
 DEFAULT_RUNS = ("individual", "coordinated")
 AXIS_KINDS = ("key", "shift", "param", "controller")
 #: Columns every case row has; an axis may not take one of these names.
-RESERVED = frozenset({"case_id", "study", "status", "reason", "wall_time_s", "run_wall_s",
-                      "fmu_time_s", "worker", "key"})
+RESERVED = frozenset({*HEAD, *STATE, *TAIL})
 _KEY_RE = re.compile(r"^([A-Za-z_][\w]*(?:\.[\w]+)+?)(?:\[(\d+)\])?$")
 
 _SWEEP_KEYS = {"name", "description", "scenario", "runs", "set", "out", "metrics", "extremes",

@@ -33,7 +33,7 @@ from cosim.results import replace_atomic, write_csv_atomic
 #: Columns of a case row other than the axes and the metrics, in table order.
 HEAD = ("case_id", "study")
 STATE = ("status", "reason")
-TAIL = ("wall_time_s", "run_wall_s", "fmu_time_s", "worker", "key")
+TAIL = ("wall_time_s", "run_wall_s", "fmu_time_s", "fmu_loads", "worker", "key")
 
 
 def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:

@@ -24,11 +24,15 @@ def cache_dir() -> Path:
     return Path(os.environ.get("COSIM_CACHE_DIR", ROOT / "build" / "cache" / "validated"))
 
 
-def _key(path: Path) -> str:
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes (hex): what identifies an FMU's content here."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _key(path: Path, sha256: str | None) -> str:
     import fmpy
 
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    return f"{digest}-fmpy{fmpy.__version__}"
+    return f"{sha256 or file_sha256(path)}-fmpy{fmpy.__version__}"
 
 
 def _remember(marker: Path, path: Path) -> None:
@@ -43,10 +47,11 @@ def _remember(marker: Path, path: Path) -> None:
         pass
 
 
-def validate_fmu(path: str | Path) -> list[str]:
-    """fmpy's ``validate_fmu(path)`` (the problems found, [] if none), once per content."""
+def validate_fmu(path: str | Path, sha256: str | None = None) -> list[str]:
+    """fmpy's ``validate_fmu(path)`` (the problems found, [] if none), once per content.
+    ``sha256``: the file's :func:`file_sha256` if the caller has it already."""
     path = Path(path)
-    key = _key(path)
+    key = _key(path, sha256)
     if key not in _SEEN:
         marker = cache_dir() / f"{key}.ok"
         if marker.exists():

@@ -1,10 +1,12 @@
 """Parameter sweeps on Dask: a real ``dask scheduler`` with two ``dask worker`` processes that
 cannot see the build tree, results identical to the master run case by case, failing cases as
 rows, resume, an interrupted sweep that keeps what finished, strict sweep files, the maps and
-the claim-map section of REPORT.md in step with its committed table."""
+the claim-map section of REPORT.md in step with its committed table; each worker loads each FMU
+file once (warm cases equal cold ones), and a rebuilt FMU's cases run again."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -12,19 +14,23 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 from conftest import PAPER
+from fmpy import read_model_description
 
-from cosim import master, scenario, sweep_spec
+from cosim import master, scenario, sweep, sweep_spec
 from cosim.cli import main
-from cosim.paths import RESULTS, ROOT
+from cosim.paths import RESULTS, ROOT, fmu_dir
 from cosim.summary import summarize
-from cosim.sweep import SweepInterrupted, run_sweep
+from cosim.sweep import FileShipper, SweepInterrupted, run_sweep
+from cosim.sweep_case import run_case
 from cosim.sweep_report import SECTION_TITLE, claim_map_section
 from cosim.sweep_spec import SweepError
 
@@ -33,6 +39,8 @@ SHORT = ["path.individual_duration=0.25", "path.phase1_duration=0.25",
          "path.phase2_duration=0.2"]
 # summary columns that depend on the machine, not on the physics
 TIMES = ("wall_time_s", "run_wall_s", "fmu_time_s")
+#: the FMU files of a case of the reference runs
+CASE_FMUS = 3
 
 SIX_CASES = f"""
 [sweep]
@@ -153,6 +161,10 @@ def test_six_cases_on_dask_equal_the_master_case_by_case(six: dict[str, Path]) -
     assert list(table["case_id"]) == [f"gains-{i:04d}" for i in range(1, 7)]
     assert (table["status"] == "ok").all(), table["reason"].tolist()
     assert table["worker"].str.startswith("tcp://127.0.0.1:").all()
+    # each worker loaded each FMU file once, in its first case; its later cases were warm
+    loads = table.groupby("worker")["fmu_loads"]
+    assert (loads.sum() == CASE_FMUS).all() and (loads.max() == CASE_FMUS).all()
+    assert (table["fmu_loads"] > 0).sum() == table["worker"].nunique()
     csv = pd.read_csv(six["out"] / "cases.csv")
     assert list(csv.columns) == list(table.columns) and len(csv) == 6
     for _, row in table.iterrows():
@@ -221,6 +233,84 @@ def test_a_failing_case_is_a_row_and_the_others_finish(cluster: dict[str, object
     assert "target.mass must be positive" in by.loc["heavy-0001", "reason"]
     assert json.loads((tmp_path / "out" / "manifest.json").read_text())["cases"] == {
         "ok": 2, "failed": 2, "invalid": 1, "pending": 0, "total": 5}
+
+
+def _metrics(row: dict[str, object]) -> dict[str, object]:
+    """A case row without what depends on the machine or on the worker's state."""
+    return {k: v for k, v in row.items()
+            if k.rsplit(".", 1)[-1] not in (*TIMES, "fmu_loads", "worker")}
+
+
+def _same(a: dict[str, object], b: dict[str, object]) -> bool:
+    """Equal rows, NaN equal to NaN (bit for bit otherwise)."""
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and np.isnan(a[k]) and np.isnan(b[k]))
+        for k in a)
+
+
+def test_one_worker_loads_each_fmu_once_and_warm_cases_equal_cold_ones(tmp_path: Path) -> None:
+    """Four cases on a LocalCluster of one worker: the first case loads the three FMU files,
+    the other three none; every case's row equals that of the case run alone with FMUs loaded
+    for it (cold), bit for bit."""
+    path = _write(tmp_path, SIX_CASES.replace("[80.0, 100.0, 120.0]", "[80.0, 120.0]"))
+    table = run_sweep(path, out=tmp_path / "out", workers=1, progress=False, outputs=False)
+    assert len(table) == 4 and (table["status"] == "ok").all()
+    assert table["worker"].nunique() == 1
+    assert sorted(table["fmu_loads"]) == [0, 0, 0, CASE_FMUS]
+    p = sweep.plan(sweep_spec.load(path))
+    for task in p.tasks:
+        assert task is not None
+        cold = run_case(task, p.files.paths).row
+        assert cold["fmu_loads"] == CASE_FMUS
+        warm = table.set_index("key").loc[task.key]
+        got = {k: task.key if k == "key" else warm[k] for k in cold}
+        assert _same(_metrics(got), _metrics(cold)), task.key
+
+
+def test_the_file_shipper_owns_the_workers_cache(tmp_path: Path) -> None:
+    plant = fmu_dir() / "space_robot_plant.fmu"
+    shipper = FileShipper({"p": (plant.name, plant.read_bytes())}, "test")
+    worker = SimpleNamespace(local_directory=str(tmp_path / "worker"))
+    shipper.setup(worker)
+    assert shipper.paths["p"].read_bytes() == plant.read_bytes()
+    assert shipper.cache is not None
+    loaded = shipper.cache.get(shipper.paths["p"])
+    assert shipper.cache.get(shipper.paths["p"]) is loaded and shipper.cache.loads == 1
+    assert loaded.unzip_dir.is_dir()
+    shipper.teardown(worker)
+    assert not loaded.unzip_dir.exists() and len(shipper.cache) == 0
+
+
+def test_a_rebuilt_fmu_changes_the_key_and_its_case_runs_again(cluster: dict[str, object],
+                                                              tmp_path: Path) -> None:
+    """The same description (GUID) in a file of other bytes: the case key changes, so a rerun
+    runs the case again instead of reusing the old row."""
+    plant = tmp_path / "fmus" / "space_robot_plant.fmu"
+    plant.parent.mkdir()
+    shutil.copy(fmu_dir() / "space_robot_plant.fmu", plant)
+    path = _write(tmp_path, SIX_CASES.replace("[80.0, 100.0, 120.0]", "[100.0]")
+                  .replace("num = 2", "num = 1"))
+    out = tmp_path / "out"
+
+    def sweep_again() -> pd.DataFrame:
+        return run_sweep(path, out=out, scheduler=str(cluster["address"]), plant_fmu=plant,
+                         progress=False, outputs=False)
+
+    first = sweep_again()
+    assert len(first) == 1 and first["status"].iloc[0] == "ok"
+    pd.testing.assert_frame_equal(sweep_again(), first)        # the same file: not run again
+    guid = read_model_description(str(plant)).guid
+    with zipfile.ZipFile(plant, "a") as zf:                    # a harmless change of its bytes
+        zf.writestr("documentation/rebuilt.txt", "same model, another file")
+    assert read_model_description(str(plant)).guid == guid
+    rebuilt = sweep_again()
+    assert len(rebuilt) == 1 and rebuilt["key"].iloc[0] != first["key"].iloc[0]
+    assert rebuilt["wall_time_s"].iloc[0] != first["wall_time_s"].iloc[0]   # it ran again
+    assert _same(_metrics(rebuilt.drop(columns="key").iloc[0].to_dict()),
+                 _metrics(first.drop(columns="key").iloc[0].to_dict()))
+    files = json.loads((out / "manifest.json").read_text())["files"]
+    assert {f["sha256"] for f in files if f["name"] == plant.name} == {
+        hashlib.sha256(plant.read_bytes()).hexdigest()}
 
 
 def test_interrupted_sweep_keeps_finished_cases_and_resumes(tmp_path: Path) -> None:
