@@ -3,9 +3,12 @@
 1. cases per second with 1 and 2 workers on reference-length cases (both runs, 30 s of
    simulated time a case), and the speed-up (target >= 1.7x on 2 cores);
 2. the per-case overhead outside the FMUs, as a share of a case's wall time on its worker
-   (target < 10 %): the sweep's own (loading the FMUs, summaries and metrics: the case's wall
-   time less the master's runs) and the master's loop (its runs less the FMU calls); and end
-   to end, the share of the workers' time not in FMU calls (adds scheduling, transfer, rows);
+   (target < 10 %): the sweep's own (summaries and metrics, and loading the FMUs in a worker's
+   first case: the case's wall time less the master's runs) and the master's loop (its runs
+   less the FMU calls); and end to end, the share of the workers' time not in FMU calls (adds
+   scheduling, transfer, rows); and the FMU loads per worker (``fmu_loads``: one per FMU file
+   with the worker's cache, not one per case), with the sweep's own overhead of the cases
+   that loaded FMUs (cold) and of those that did not (warm);
 3. the peak memory (RSS) of the client and of each worker over a 1000-case short sweep,
    sampled as the cases finish (target: flat in the number of cases).
 
@@ -55,10 +58,16 @@ def throughput(folder: Path, n: int, workers: int) -> dict[str, float]:
     case_wall = float(table["wall_time_s"].sum())
     run_wall = float(table["run_wall_s"].sum())
     fmu = float(table["fmu_time_s"].sum())
+    own = table["wall_time_s"] - table["run_wall_s"]  # a case's time outside the master's runs
+    cold = table["fmu_loads"] > 0
     return {"wall": wall, "rate": n / wall, "case_wall": case_wall / n,
             "sweep_overhead": (case_wall - run_wall) / case_wall,
             "master_overhead": (run_wall - fmu) / case_wall,
-            "end_to_end_overhead": (wall * workers - fmu) / (wall * workers)}
+            "end_to_end_overhead": (wall * workers - fmu) / (wall * workers),
+            "loads": table.groupby("worker")["fmu_loads"].sum().astype(int).tolist(),
+            "cases": table.groupby("worker").size().tolist(),
+            "cold_own": float(own[cold].mean()) if cold.any() else float("nan"),
+            "warm_own": float(own[~cold].mean()) if (~cold).any() else float("nan")}
 
 
 class _Sampler(threading.Thread):
@@ -120,6 +129,9 @@ def main() -> None:
                   f"it outside the FMUs: sweep {r['sweep_overhead'] * 100:.1f} %, master loop "
                   f"{r['master_overhead'] * 100:.1f} %; end to end "
                   f"{r['end_to_end_overhead'] * 100:.1f} % of the workers' time")
+            print(f"  FMU loads per worker {r['loads']} for cases per worker {r['cases']}; "
+                  f"a case's own time outside the runs: {r['cold_own'] * 1e3:.1f} ms cold "
+                  f"(loading the FMUs), {r['warm_own'] * 1e3:.1f} ms warm")
         print(f"speed-up 2 vs 1 worker: {res[2]['rate'] / res[1]['rate']:.2f}x (target >= 1.7)")
         samples = memory(folder, args.many)
         print(f"{args.many} short cases on 2 workers; peak RSS (MB) by cases done:")
