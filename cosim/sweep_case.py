@@ -71,8 +71,9 @@ class CaseTask:
 class CaseOutcome:
     """A case's row (status, reason, metrics; wall_time_s: the whole case on its worker,
     run_wall_s: inside the master's runs, fmu_time_s: in FMU calls, fmu_loads: the FMU files
-    the case loaded, 0 when its worker had them all already) and, if asked for, its series
-    (Parquet bytes per run)."""
+    the case loaded, 0 when its worker had them all already; a worker of several threads counts
+    the loads of the cases beside it too) and, if asked for, its series (Parquet bytes per
+    run)."""
 
     row: dict[str, Any]
     series: dict[str, bytes] = field(default_factory=dict)

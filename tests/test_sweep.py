@@ -145,6 +145,10 @@ def test_workers_cannot_see_the_build_tree(cluster: dict[str, object], six: dict
         where = client.run(lambda: __import__("cosim").__file__)
         fmus = client.run(lambda: str(__import__("cosim.paths").paths.fmu_dir()))
         cwd = client.run(os.getcwd)
+        # the sweep's plugin, and with it each worker's FMU cache, is gone after the sweep
+        plugins = client.run(lambda dask_worker: [n for n in dask_worker.plugins
+                                                  if n.startswith("cosim-files-")])
+    assert plugins and all(names == [] for names in plugins.values())
     assert len(where) == 2
     assert all(Path(f).is_relative_to(remote / "pkg") for f in where.values())
     assert all(not Path(d).exists() for d in fmus.values())
