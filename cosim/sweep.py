@@ -304,8 +304,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         return
     n = workers or os.cpu_count() or 1
     with dask.config.set({"distributed.admin.low-level-log-length": WORKER_EVENT_LOG}):
+        # no dashboard; the scheduler's HTTP server (health, metrics) on a free port of
+        # 127.0.0.1, not on 8787, which another cluster may hold
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None,
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                silence_logs=logging.ERROR)
     client = Client(cluster)
     try:

@@ -106,7 +106,8 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, obje
     try:
         procs.append(subprocess.Popen(
             [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
-             "--no-dashboard", "--scheduler-file", str(sched_file)],
+             "--no-dashboard", "--dashboard-address", "127.0.0.1:0",  # its HTTP server too
+             "--scheduler-file", str(sched_file)],
             cwd=remote / "cwd", env=env, stdout=logs[0], stderr=subprocess.STDOUT,
             start_new_session=True))
         _wait(lambda: sched_file.exists() and sched_file.stat().st_size > 0, 60,
