@@ -180,7 +180,7 @@ def stages(out_dir: Path) -> Clock:
     clock.wall["imports"], clock.cpu["imports"] = float(wall), float(cpu)
     import pandas as pd
 
-    from cosim import columns, jobs, plots, scenario
+    from cosim import columns, jobs, master, plots, scenario
     from cosim.report import paper_report
     from cosim.scene import from_result
     from cosim.summary import summarize, to_markdown
@@ -190,7 +190,7 @@ def stages(out_dir: Path) -> Clock:
     results = {}
     for name in RUNS:
         with clock("runs (validation, loading included)"):
-            results[name] = jobs.run(scn, name, progress=False)
+            results[name] = master.run(scn, name, progress=False)
     every = jobs.rows_every(0.01, scn.period)
     with clock("CSVs"):
         for r in results.values():
