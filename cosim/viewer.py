@@ -14,6 +14,7 @@ import json
 
 import numpy as np
 import plotly.graph_objects as go
+import plotly.io as pio
 from plotly.subplots import make_subplots
 
 from cosim import plots
@@ -135,8 +136,11 @@ def _controls(run: Run, rows: np.ndarray, fps: float, toggles: dict[str, list[in
     }
 
 
-def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> go.Figure:
-    """The viewer as a plotly figure with one frame per animation frame."""
+def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> dict:
+    """The viewer as a plotly figure dict (``data``, ``layout``, ``frames``: one frame per
+    animation frame). The few traces of the first frame and the layout go through plotly's
+    validation; the frames, hundreds of traces of plain numbers in the same schema, are added
+    as plain dicts (validating them would cost seconds)."""
     rows = run.frame_rows(fps, speed)
     n_arms = len(run.drawing.arms)
     fig = make_subplots(rows=1, cols=2, column_widths=[0.68, 0.32],
@@ -157,9 +161,9 @@ def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> go.Figure:
                                  line={"color": plots.hex_color(plots.phase_color(int(p)))}),
                       row=1, col=2)
     moving_idx = list(range(len(moving)))
-    fig.frames = [go.Frame(name=str(k), traces=moving_idx, layout={"title": _title(run, r)},
-                           data=_frame_traces(poses[k], paths, rows, k, (run.time[r], tn.max())))
-                  for k, r in enumerate(rows)]
+    frames = [{"name": str(k), "traces": moving_idx, "layout": {"title": _title(run, r)},
+               "data": _frame_traces(poses[k], paths, rows, k, (run.time[r], tn.max()))}
+              for k, r in enumerate(rows)]
     index = {tr.name: i for i, tr in enumerate(moving)}
     toggles = {"paths": [index[f"hand {k} path"] for k in range(1, n_arms + 1)],
                "target": [index["target"]]}
@@ -169,7 +173,7 @@ def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> go.Figure:
                       **_controls(run, rows, fps, toggles))
     fig.update_xaxes(title_text="time [s]", row=1, col=2)
     fig.update_yaxes(title_text="|tau| [N m]", row=1, col=2)
-    return fig
+    return {**fig.to_dict(), "frames": frames}
 
 
 def viewer_html(run: Run, fps: float = 10.0, speed: float = 1.0) -> str:
@@ -177,6 +181,6 @@ def viewer_html(run: Run, fps: float = 10.0, speed: float = 1.0) -> str:
     rows = run.frame_rows(fps, speed)
     hook = _HOOK % {"frames": len(rows),
                     "times": json.dumps([round(float(t), 4) for t in run.time[rows]])}
-    return str(viewer_figure(run, fps, speed).to_html(
-        include_plotlyjs=True, full_html=True, auto_play=False, post_script=hook,
-        config={"displaylogo": False, "responsive": True}))
+    return str(pio.to_html(viewer_figure(run, fps, speed), validate=False,
+                           include_plotlyjs=True, full_html=True, auto_play=False,
+                           post_script=hook, config={"displaylogo": False, "responsive": True}))
