@@ -198,7 +198,10 @@ def _reason_text(plane: pd.DataFrame, vertical: pd.DataFrame) -> str:
     centre = pd.concat([plane[plane["sideways"] == 0], vertical]).drop_duplicates("key")
     roll_yaw = centre[[_RW.format("x"), _RW.format("z")]].to_numpy().max()
     pitch = centre[_RW.format("y")]
-    rho = centre["E_abs_ratio"].corr(pitch, method="spearman")
+    # Spearman's rho: Pearson's of the average ranks (pandas' method="spearman" imports
+    # scipy.stats, a second of start-up for one number)
+    both = centre["E_abs_ratio"].notna() & pitch.notna()
+    rho = centre["E_abs_ratio"][both].rank().corr(pitch[both].rank())
     few, most = centre.loc[pitch.idxmin()], centre.loc[pitch.idxmax()]
     side = plane[plane["sideways"] != 0]
     yaw = side[_RW.format("z")]
