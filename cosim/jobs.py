@@ -14,8 +14,8 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Callable, Iterator, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from cosim import columns, manifest
+from cosim.background import Background
 from cosim.checks import check_memory, check_phase_numbers, rows_every
 from cosim.couplings import DEFAULT_COUPLING
 from cosim.master import (
@@ -100,16 +101,6 @@ def write_run_extras(drawn: DrawnRun, out_dir: Path, viewer: bool) -> list[Path]
     return out
 
 
-def write_extras(scenario: Scenario, results: dict[str, RunResult], out_dir: Path, *,
-                 viewer: bool = True, plant_fmu: str | Path | None = None
-                 ) -> dict[str, DrawnRun]:
-    """Every run's sidecar, figures and (with ``viewer``) HTML viewer; returns the drawn runs."""
-    drawn = {name: from_result(scenario, res, plant_fmu) for name, res in results.items()}
-    for d in drawn.values():
-        write_run_extras(d, out_dir, viewer)
-    return drawn
-
-
 @dataclass
 class _Outcome:
     """What the runs of an invocation came to."""
@@ -124,14 +115,17 @@ def _not_started(name: str, status: str) -> RunResult:
     return RunResult(name, pd.DataFrame(), [], status=status)
 
 
-def _do_runs(jobs: Mapping[str, Callable[[], RunResult]]) -> _Outcome:
-    """Do the runs in order until one fails or SIGINT arrives."""
+def _do_runs(jobs: Mapping[str, Callable[[], RunResult]],
+             completed: Callable[[RunResult], None]) -> _Outcome:
+    """Do the runs in order until one fails or SIGINT arrives; ``completed`` gets each run that
+    completes as soon as it has."""
     out = _Outcome(status=dict.fromkeys(jobs, "not run"))
     for name, job in jobs.items():
         computed: RunResult | None = None
         try:
             out.results[name] = job()
             out.status[name] = "ok"
+            completed(out.results[name])
         except RunError as e:
             error, computed, status = e, e.result, e.result.status
         except KeyboardInterrupt:
@@ -172,12 +166,23 @@ def _sigint_deferred() -> Iterator[list[int]]:
 
 
 Extras = Callable[[dict[str, RunResult], pd.DataFrame, Path], None]
+RunExtras = Callable[[RunResult, Path], None]
 
 
-def _write_all(outcome: _Outcome, folder: Path, every: int,
-               extras: Extras | None) -> pd.DataFrame:
-    for res in outcome.results.values():
-        write_run(res, folder, every)
+def _submit_completed(background: Background, result: RunResult, folder: Path, every: int,
+                      run_extras: Sequence[RunExtras]) -> None:
+    """A completed run's CSV (decimated here: only those rows go to the worker) and each of
+    ``run_extras(result, folder)``, as tasks of their own."""
+    rows = replace(result, table=decimate(result, every))
+    background.submit(partial(write_run, rows, folder, 1))
+    for extra in run_extras:
+        background.submit(partial(extra, result, folder))
+
+
+def _write_all(outcome: _Outcome, folder: Path, every: int, extras: Sequence[Extras],
+               background: Background) -> pd.DataFrame:
+    """What needs every run: the failed run's table, the summary and (in the background)
+    ``extras``."""
     if outcome.failed is not None:
         write_run(outcome.failed, folder, every, failed=True)
     if not outcome.results:
@@ -185,29 +190,38 @@ def _write_all(outcome: _Outcome, folder: Path, every: int,
     summary = pd.concat([summarize(r) for r in outcome.results.values()], ignore_index=True)
     write_csv_atomic(summary, folder / "summary.csv", float_format="%.6g")
     write_text_atomic(to_markdown(summary), folder / "summary.md")
-    if extras is not None:
-        extras(outcome.results, summary, folder)
+    for extra in extras:
+        background.submit(partial(extra, outcome.results, summary, folder))
     return summary
 
 
 def run_and_write(jobs: Mapping[str, Callable[[], RunResult]], out_dir: Path, every: int, *,
-                  extras: Extras | None = None, inputs: dict[str, Any] | None = None
+                  extras: Sequence[Extras] = (), run_extras: Sequence[RunExtras] = (),
+                  warm: tuple[str, ...] = (), inputs: dict[str, Any] | None = None
                   ) -> tuple[dict[str, RunResult], pd.DataFrame]:
     """Do the runs (name -> a function that runs it), then publish one folder (module doc):
-    one CSV per completed run (every n-th step), the summary, ``extras(results, summary,
-    folder)`` and ``manifest.json`` (``inputs``: what the invocation was given). A failed or
-    interrupted run raises its :class:`RunError` once the folder is published."""
+    one CSV per completed run (every n-th step) and each of ``run_extras(result, folder)``,
+    written by worker processes while the next run simulates (:mod:`cosim.background`;
+    ``warm``: the modules the workers import while they wait), the summary, each of
+    ``extras(results, summary, folder)`` (by the workers too) and ``manifest.json``
+    (``inputs``: what the invocation was given). The extras must be picklable (partials of
+    module functions). A failed or interrupted run raises its :class:`RunError` once the
+    folder is published."""
     target = check_folder(out_dir)
     started = manifest.now()
-    outcome = _do_runs(jobs)
     try:
-        with _sigint_deferred() as sigint, Staging(target) as staging:
-            summary = _write_all(outcome, staging.path, every, extras)
-            manifest.write(staging.path, inputs or {}, outcome.status,
-                           [*outcome.results.values(),
-                            *([outcome.failed] if outcome.failed is not None else [])],
-                           started, str(outcome.error) if outcome.error else None)
-            staging.publish()
+        with Staging(target) as staging, Background(warm) as background:
+            outcome = _do_runs(jobs, partial(_submit_completed, background,
+                                             folder=staging.path, every=every,
+                                             run_extras=run_extras))
+            with _sigint_deferred() as sigint:
+                summary = _write_all(outcome, staging.path, every, extras, background)
+                background.wait()
+                manifest.write(staging.path, inputs or {}, outcome.status,
+                               [*outcome.results.values(),
+                                *([outcome.failed] if outcome.failed is not None else [])],
+                               started, str(outcome.error) if outcome.error else None)
+                staging.publish()
     except ResultsFolderError:
         raise
     except OSError as e:
@@ -269,22 +283,64 @@ def run_all(scenario: Scenario, runs: list[str], out_dir: Path, *,
                                           rows_every=every, validate=validate)
         jobs = {name: partial(run, p, progress) for name, p in planned.items()}
         return run_and_write(jobs, target, every, inputs=inputs,
-                             extras=partial(_scenario_extras, scenario, viewer, plant_fmu))
+                             run_extras=_scenario_run_extras(scenario, viewer, plant_fmu),
+                             extras=_scenario_extras(scenario, plant_fmu),
+                             warm=("cosim.plots", "cosim.viewer") if viewer else ("cosim.plots",))
     finally:
         cache.cleanup()
 
 
-def _scenario_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path | None,
-                     results: dict[str, RunResult], summary: pd.DataFrame,
-                     out_dir: Path) -> None:
-    drawn = write_extras(scenario, results, out_dir, viewer=viewer, plant_fmu=plant_fmu)
-    if {"individual", "coordinated"} <= set(results):
-        make_paper_figures(drawn, results, summary, out_dir)
+def _scenario_run_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path | None
+                         ) -> list[RunExtras]:
+    """Per run: its sidecar and figures; with ``viewer``, its HTML viewer (tasks of their own:
+    they take about as long)."""
+    out: list[RunExtras] = [partial(_run_figures, scenario, plant_fmu)]
+    if viewer:
+        out.append(partial(_run_viewer, scenario, plant_fmu))
+    return out
+
+
+def _run_figures(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
+                 out_dir: Path) -> None:
+    write_run_extras(from_result(scenario, result, plant_fmu), out_dir, viewer=False)
+
+
+def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
+                out_dir: Path) -> None:
+    from cosim.viewer import viewer_html
+
+    drawn = from_result(scenario, result, plant_fmu)
+    write_text_atomic(viewer_html(drawn), out_dir / f"{drawn.name}.html")
+
+
+def _scenario_extras(scenario: Scenario, plant_fmu: str | Path | None) -> list[Extras]:
+    """With both reference runs: the paper's snapshot figures; its torque and energy figures
+    and REPORT.md."""
+    return [partial(_paper_extras, scenario, plant_fmu, part) for part in ("snapshots", "rest")]
+
+
+def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
+                  results: dict[str, RunResult], summary: pd.DataFrame, out_dir: Path) -> None:
+    if not {"individual", "coordinated"} <= set(results):
+        return
+    if part == "snapshots":
+        drawn = {name: from_result(scenario, res, plant_fmu) for name, res in results.items()}
+        paper_snapshots(drawn, results, out_dir)
+    else:
+        paper_torque_and_energy(results, summary, out_dir)
         write_text_atomic(paper_report(results, summary), out_dir / "REPORT.md")
 
 
 def make_paper_figures(drawn: dict[str, DrawnRun], results: dict[str, RunResult],
                        summary: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """Figs. 2, 3a, 3b, 4 and the energy bars."""
+    return [*paper_snapshots(drawn, results, out_dir),
+            *paper_torque_and_energy(results, summary, out_dir)]
+
+
+def paper_snapshots(drawn: dict[str, DrawnRun], results: dict[str, RunResult],
+                    out_dir: Path) -> list[Path]:
+    """Figs. 2, 3a and 3b: the snapshots of the individual run and of each coordinated phase."""
     from cosim import plots  # matplotlib only where something is drawn
 
     ind, coo = results["individual"].table, results["coordinated"]
@@ -298,7 +354,16 @@ def make_paper_figures(drawn: dict[str, DrawnRun], results: dict[str, RunResult]
     out.append(plots.snapshots(df.iloc[p2.row_start:p2.row_end + 1],
                                "Coordinated dual arm operation, phase II (cf. Fig. 3b)",
                                out_dir / "fig3b_phase2.png", drawing))
-    out.append(plots.torque_comparison(ind.iloc[:-1], df.iloc[:-1], out_dir / "fig4_torque.png",
-                                       [p.t_end for p in coo.phases[:-1]]))
-    out.append(plots.energy_bars(summary, out_dir / "energy.png"))
     return out
+
+
+def paper_torque_and_energy(results: dict[str, RunResult], summary: pd.DataFrame,
+                            out_dir: Path) -> list[Path]:
+    """Fig. 4 (|tau| of both runs) and the energy bars."""
+    from cosim import plots
+
+    ind, coo = results["individual"].table, results["coordinated"]
+    return [plots.torque_comparison(ind.iloc[:-1], coo.table.iloc[:-1],
+                                    out_dir / "fig4_torque.png",
+                                    [p.t_end for p in coo.phases[:-1]]),
+            plots.energy_bars(summary, out_dir / "energy.png")]

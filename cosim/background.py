@@ -1,0 +1,88 @@
+"""Work done in worker processes while the master goes on: a run's CSV, figures and viewer are
+written while the next run simulates, and the paper's figures beside the last run's drawing.
+
+:class:`Background` is a :class:`concurrent.futures.ProcessPoolExecutor` of two workers (one on
+a single core), started at once so that they import the drawing libraries (matplotlib, plotly:
+about half a second) while the master plans and simulates. Workers are forked where the platform
+can (Linux), else spawned; they ignore SIGINT, which the master handles. A task is a picklable
+function of no arguments (a :func:`functools.partial` of a module-level function); its
+exception reaches :meth:`Background.wait` as it was raised (an ``OSError`` keeps its errno: a
+full disk in a worker reads as one). With ``COSIM_BACKGROUND=0`` every task runs in place at
+:meth:`Background.submit`: the same work in the same order, one process.
+"""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing as mp
+import os
+import signal
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any
+
+__all__ = ["ENV", "Background"]
+
+#: Set to 0 to do the background work in place (the same results, one process).
+ENV = "COSIM_BACKGROUND"
+
+
+def _start_worker(modules: tuple[str, ...]) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for m in modules:
+        importlib.import_module(m)
+
+
+def _nothing() -> None:
+    return None
+
+
+class Background:
+    """Tasks in worker processes (module doc); a context manager that ends the workers when its
+    block ends, cancelling what has not finished if it ends with an exception."""
+
+    def __init__(self, warm: tuple[str, ...] = (), workers: int | None = None) -> None:
+        self._futures: list[Future[Any]] = []
+        self._pool: ProcessPoolExecutor | None = None
+        if os.environ.get(ENV, "1") == "0":
+            return
+        n = workers or min(2, os.cpu_count() or 1)
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        self._pool = ProcessPoolExecutor(n, mp_context=mp.get_context(method),
+                                         initializer=_start_worker, initargs=(warm,))
+        for _ in range(n):  # start every worker now: their imports overlap the simulation
+            self._pool.submit(_nothing)
+
+    @property
+    def in_place(self) -> bool:
+        return self._pool is None
+
+    def submit(self, task: Callable[[], Any]) -> None:
+        """Queue ``task`` for a worker (in place: run it now)."""
+        if self._pool is None:
+            task()
+        else:
+            self._futures.append(self._pool.submit(task))
+
+    def wait(self) -> None:
+        """Wait for every task; the first that failed raises its exception."""
+        futures, self._futures = self._futures, []
+        for f in futures:
+            f.exception()  # wait for all before raising any
+        for f in futures:
+            f.result()
+
+    def __enter__(self) -> Background:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        if self._pool is None:
+            return
+        if kind is None:
+            self._pool.shutdown(wait=True)
+            return
+        running = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for p in running:  # abandon the tasks still running
+            p.terminate()
+            p.join()

@@ -1,0 +1,128 @@
+"""The results written by worker processes while the next run simulates (cosim.background,
+cosim.jobs): the same files, byte for byte, as when everything is written in one process; a
+failure in a worker is the one error of the invocation and publishes nothing; the workers
+ignore SIGINT (the master decides)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from cosim import jobs
+from cosim.background import ENV, Background
+from cosim.cli import main
+
+SHORT = ["--set", "path.individual_duration=0.05", "--set", "path.phase1_duration=0.05",
+         "--set", "path.phase2_duration=0.05", "--no-progress", "--no-validate"]
+
+
+#: Columns that time the runs (wall clock), different in every invocation.
+TIMES = {"wall_time", "fmu_time", "wall_time_s", "fmu_time_s"}
+
+
+def _files(d: Path) -> dict[str, bytes]:
+    """The bytes of the run tables and figures (the viewers' hold plotly's random ids)."""
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())
+            if p.suffix in (".csv", ".png", ".json") and p.name != "manifest.json"
+            and not p.name.endswith("phases.csv") and p.name != "summary.csv"}
+
+
+def _untimed(path: Path) -> pd.DataFrame:
+    df = pd.read_csv(path)
+    return df.drop(columns=[c for c in df.columns if c in TIMES])
+
+
+def test_workers_write_the_same_files_as_one_process(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    assert main(["run", "--out", str(tmp_path / "bg"), *SHORT]) == 0
+    monkeypatch.setenv(ENV, "0")
+    assert main(["run", "--out", str(tmp_path / "one"), *SHORT]) == 0
+    bg, one = tmp_path / "bg", tmp_path / "one"
+    assert sorted(os.listdir(bg)) == sorted(os.listdir(one))
+    files = _files(bg)
+    assert {"individual.csv", "coordinated.snapshots.png", "fig4_torque.png",
+            "coordinated.columns.json"} <= set(files)
+    assert [n for n, b in files.items() if (one / n).read_bytes() != b] == []
+    for name in ("summary.csv", "individual.phases.csv", "coordinated.phases.csv"):
+        pd.testing.assert_frame_equal(_untimed(bg / name), _untimed(one / name))
+    report = [(d / "REPORT.md").read_text().splitlines() for d in (bg, one)]
+    assert [ln for ln in report[0] if not ln.startswith("|")] == \
+        [ln for ln in report[1] if not ln.startswith("|")]
+    assert sorted(p.name for p in bg.glob("*.html")) == ["coordinated.html", "individual.html"]
+
+
+def _full_disk(*args: object) -> None:
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "coordinated.snapshots.png")
+
+
+def test_a_failure_in_a_worker_is_the_one_error_and_publishes_nothing(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "results"
+    monkeypatch.setattr(jobs, "_run_figures", _full_disk)  # forked workers inherit it
+    assert main(["run", "--out", str(out), *SHORT, "--no-viewer"]) == 1
+    err = capsys.readouterr().err
+    errors = [ln for ln in err.splitlines() if ln.startswith("cosim: error: ")]
+    assert len(errors) == 1, err
+    assert "No space left on device" in errors[0] and f"{out} is unchanged" in errors[0]
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if ".staging-" in p.name]
+
+
+def _raise_value_error() -> None:
+    raise ValueError("drawing failed")
+
+
+def _pid_file(path: Path) -> None:
+    path.write_text(str(os.getpid()))
+
+
+def _pid_sleep_touch(folder: Path) -> None:
+    (folder / "pid").write_text(str(os.getpid()))
+    time.sleep(1.0)
+    (folder / "done").write_text("done")
+
+
+def test_tasks_run_in_other_processes_and_their_errors_reach_wait(tmp_path: Path) -> None:
+    from functools import partial
+
+    with Background() as bg:
+        assert not bg.in_place
+        bg.submit(partial(_pid_file, tmp_path / "pid"))
+        bg.submit(_raise_value_error)
+        with pytest.raises(ValueError, match="drawing failed"):
+            bg.wait()
+    assert int((tmp_path / "pid").read_text()) != os.getpid()
+
+
+def test_workers_ignore_sigint(tmp_path: Path) -> None:
+    """SIGINT (Ctrl-C reaches the whole process group) does not stop a worker's task."""
+    from functools import partial
+
+    with Background() as bg:
+        bg.submit(partial(_pid_sleep_touch, tmp_path))
+        for _ in range(100):  # at most 10 s for the worker to start
+            if (tmp_path / "pid").exists() and (tmp_path / "pid").read_text():
+                break
+            time.sleep(0.1)
+        os.kill(int((tmp_path / "pid").read_text()), signal.SIGINT)
+        bg.wait()
+    assert (tmp_path / "done").read_text() == "done"
+
+
+def test_in_place_without_workers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from functools import partial
+
+    monkeypatch.setenv(ENV, "0")
+    with Background() as bg:
+        assert bg.in_place
+        bg.submit(partial(_pid_file, tmp_path / "pid"))
+        assert int((tmp_path / "pid").read_text()) == os.getpid()  # already done
+        bg.wait()
