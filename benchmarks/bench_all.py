@@ -9,9 +9,10 @@
 2. The real master (``cosim.master.run``, fmpy's validation off): its step loops' wall time,
    the part in FMI calls, the master's own work per step (what ``cosim run`` prints), and the
    runs' CPU time.
-3. Outside the loops, in one process as ``cosim run`` does them: imports, the runs (with fmpy's
+3. Outside the loops, one after the other in one process: imports, the runs (with fmpy's
    validation and the FMUs' loading), the CSVs, each run's figures, each run's HTML viewer, the
-   paper's figures, the summary and report.
+   paper's figures, the summary and report (their cost); then as ``cosim run`` does them, in
+   worker processes while the next run simulates: the wall time left after the last run.
 4. The whole process: ``cosim run`` (both runs, CSVs, figures, viewers, report) and
    ``cosim --help``, wall time.
 
@@ -212,6 +213,32 @@ def stages(out_dir: Path) -> Clock:
     return clock
 
 
+def writing_tail(out_dir: Path) -> dict[str, float]:
+    """``cosim run``'s writing as it is done (jobs.run_all in this process, its workers
+    writing while the next run simulates): the wall time from the end of the last run to the
+    published folder, and the whole call."""
+    from cosim import jobs, scenario
+
+    scn = scenario.load(ROOT / "scenarios" / "paper_scenario.toml")
+    marks: dict[str, float] = {}
+    do_runs = jobs._do_runs
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        out = do_runs(*args, **kwargs)
+        marks["runs done"] = time.perf_counter()
+        return out
+
+    jobs._do_runs = timed
+    try:
+        t = time.perf_counter()
+        jobs.run_all(scn, list(RUNS), out_dir / "tail", progress=False)
+        end = time.perf_counter()
+    finally:
+        jobs._do_runs = do_runs
+    return {"after the last run: CSVs, figures, viewers, report, publish": end - marks["runs done"],
+            "run_all (plan, runs, writing)": end - t}
+
+
 # ---- 4. the whole process -----------------------------------------------------------------------
 
 
@@ -276,6 +303,13 @@ def print_stages(clock: Clock) -> None:
           f"{sum(clock.cpu[k] for k in drawn):.2f} |")
 
 
+def print_tail(tail: dict[str, float]) -> None:
+    print("\n| cosim run's writing, in worker processes (wall) | s |")
+    print("|---|---|")
+    for k, v in tail.items():
+        print(f"| {k} | {v:.2f} |")
+
+
 def print_process(tmp: Path) -> None:
     """Section 4."""
     runs: list[tuple[str, list[str], dict[str, str] | None]] = [
@@ -307,6 +341,7 @@ def main() -> int:
     print_loops(parts, controller_in_c(), real_master(scn))
     with tempfile.TemporaryDirectory() as tmp:
         print_stages(stages(Path(tmp)))
+        print_tail(writing_tail(Path(tmp)))
         if not args.skip_process:
             print_process(Path(tmp))
     return 0
