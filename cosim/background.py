@@ -4,7 +4,8 @@ written while the next run simulates, and the paper's figures beside the last ru
 :class:`Background` is a :class:`concurrent.futures.ProcessPoolExecutor` of two workers (one on
 a single core), started at once so that they import the drawing libraries (matplotlib, plotly:
 about half a second) while the master plans and simulates. Workers are forked where the platform
-can (Linux), else spawned; they ignore SIGINT, which the master handles. A task is a picklable
+can (Linux), else spawned; they run at a lower priority (``nice`` 10: the simulation keeps its
+core) and ignore SIGINT, which the master handles. A task is a picklable
 function of no arguments (a :func:`functools.partial` of a module-level function); its
 exception reaches :meth:`Background.wait` as it was raised (an ``OSError`` keeps its errno: a
 full disk in a worker reads as one). With ``COSIM_BACKGROUND=0`` every task runs in place at
@@ -27,8 +28,14 @@ __all__ = ["ENV", "Background"]
 ENV = "COSIM_BACKGROUND"
 
 
+#: Niceness of the workers: the master's simulation keeps its core while they share the rest.
+NICENESS = 10
+
+
 def _start_worker(modules: tuple[str, ...]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(os, "nice"):
+        os.nice(NICENESS)
     for m in modules:
         importlib.import_module(m)
 

@@ -70,6 +70,22 @@ def _figure(width: float, height: float) -> Figure:
     return Figure(figsize=(width, height))
 
 
+#: Fixed margins of the figures drawn for every run (fractions of the figure; matplotlib's
+#: tight layout of the reference runs' figures, with room for longer tick labels). Computing
+#: the tight layout anew for each figure was 40 % of their drawing time.
+_LAYOUT = {
+    "snapshots": {"left": 0.075, "right": 0.986, "bottom": 0.122, "top": 0.858, "wspace": 0.17},
+    "torque": {"left": 0.1, "right": 0.981, "bottom": 0.146, "top": 0.909},
+    "bars": {"left": 0.14, "right": 0.97, "bottom": 0.098, "top": 0.909},
+}
+
+
+def _save(fig: Figure, layout: str, out: Path) -> Path:
+    fig.subplots_adjust(**_LAYOUT[layout])
+    fig.savefig(out, dpi=110)
+    return out
+
+
 def snapshots(df: pd.DataFrame, title: str, out: Path, drawing: Drawing,
               n_snap: int = 4) -> Path:
     """Top (x-y) and side (x-z) views: robot snapshots, hand paths, base drawn."""
@@ -94,9 +110,7 @@ def snapshots(df: pd.DataFrame, title: str, out: Path, drawing: Drawing,
     axes[0].legend(loc="lower left", fontsize=8)
     t = df["time"].to_numpy()
     fig.suptitle(f"{title}  (snapshots at t = " + ", ".join(f"{t[k]:.1f}" for k in idx) + " s)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    return out
+    return _save(fig, "snapshots", out)
 
 
 def torque_comparison(individual: pd.DataFrame, coordinated: pd.DataFrame, out: Path,
@@ -120,9 +134,7 @@ def _save_torque_figure(fig: Figure, ax: Axes, title: str, out: Path) -> Path:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    return out
+    return _save(fig, "torque", out)
 
 
 def energy_bars(summary: pd.DataFrame, out: Path) -> Path:
@@ -142,9 +154,7 @@ def energy_bars(summary: pd.DataFrame, out: Path) -> Path:
     ax.set_ylabel("E_abs = integral of sum |tau_i qd_i| dt [J]")
     ax.set_title("Energy consumption")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    return out
+    return _save(fig, "bars", out)
 
 
 def shade_phases(ax: Axes, run: Run, alpha: float = 0.08) -> None:
