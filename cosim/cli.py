@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -443,6 +444,9 @@ def main(argv: list[str] | None = None) -> int:
     ``--debug`` the traceback instead)."""
     args = build_parser().parse_args(argv)
     args.argv = None if argv is None else list(argv)
+    # numpy's OpenBLAS starts a thread per core that spins after each call; the master's
+    # arrays are small, and the cores belong to the FMUs and the writing workers
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         return int(args.func(args))
     except (Exception, KeyboardInterrupt) as e:
