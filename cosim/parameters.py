@@ -68,19 +68,25 @@ class Entry:
     doc: str
     convert: Conversion = Conversion.NONE
     scalar: bool = False          # one number (a variable ``name``), not a vector
+    boolean: bool = False         # a switch (scalar): its variables are Booleans, C 0.0 / 1.0
+    default: bool | float | None = None  # the value of an optional key (None: required)
 
     def values(self, data: Mapping[str, Any]) -> list[float]:
-        """The entry's values (SI) from a scenario's data (sections of keys)."""
+        """The entry's values (SI) from a scenario's data (sections of keys; an optional key
+        that is missing has its default)."""
         raw: list[Any] = []
         for dotted in self.keys:
             section, key = dotted.split(".", 1)
-            value = data[section][key]
+            value = data.get(section, {}).get(key, self.default) if self.default is not None \
+                else data[section][key]
             raw.extend(value if isinstance(value, list) else [value])
         return [self.convert.apply(float(v)) for v in raw]
 
-    def assignments(self, variable: str, data: Mapping[str, Any]) -> dict[str, float]:
-        """``variable`` (scalar) or ``variable[1..n]`` -> value."""
+    def assignments(self, variable: str, data: Mapping[str, Any]) -> dict[str, float | bool]:
+        """``variable`` (scalar) or ``variable[1..n]`` -> value (a bool for a switch)."""
         values = self.values(data)
+        if self.boolean:
+            return {variable: values[0] != 0.0}
         if self.scalar:
             return {variable: values[0]}
         return {f"{variable}[{i + 1}]": v for i, v in enumerate(values)}
@@ -138,7 +144,14 @@ TABLE: tuple[Entry, ...] = (
     Entry("period", ("control.period",), "s", (),
           "Controller sample time: the communication step size of every FMU's DefaultExperiment",
           scalar=True),
+    Entry("saturate", ("control.saturate",), "1", (Target(_PLANT, "actuator.saturate"),),
+          "Whether the plant clips each torque to +-its joint's URDF effort limit (cosim run "
+          "--saturate); optional, false by default", scalar=True, boolean=True, default=False),
 )
+
+#: Optional scenario keys ("section.key") and their values when a scenario leaves them out.
+OPTIONAL: dict[str, bool | float] = {k: e.default for e in TABLE if e.default is not None
+                                     for k in e.keys}
 
 #: A controller's parameter that the master sets from the phase (its duration, s).
 PHASE_DURATION = "duration"
@@ -149,8 +162,9 @@ FROM_PLANT_OUTPUTS: dict[str, str] = {
 }
 
 
-def _assignments(data: Mapping[str, Any], keep: Callable[[Target], bool]) -> dict[str, float]:
-    out: dict[str, float] = {}
+def _assignments(data: Mapping[str, Any],
+                 keep: Callable[[Target], bool]) -> dict[str, float | bool]:
+    out: dict[str, float | bool] = {}
     for entry in TABLE:
         for target in entry.targets:
             if target.role is Role.PARAMETER and keep(target):
@@ -158,14 +172,14 @@ def _assignments(data: Mapping[str, Any], keep: Callable[[Target], bool]) -> dic
     return out
 
 
-def plant_parameters(data: Mapping[str, Any]) -> dict[str, float]:
+def plant_parameters(data: Mapping[str, Any]) -> dict[str, float | bool]:
     """The plant FMU's parameters (SI) from a scenario's data."""
     return _assignments(data, lambda t: PLANT in t.fmus)
 
 
 def controller_parameters(data: Mapping[str, Any], duration: float,
                           plant_outputs: Mapping[str, float],
-                          has: Container[str]) -> dict[str, float]:
+                          has: Container[str]) -> dict[str, float | bool]:
     """A controller's parameters from the scenario, its phase's duration and the plant outputs
     at the phase start; only those the controller FMU has (``has``: its variable names)."""
     params = _assignments(data, lambda t: any(f in CONTROLLERS for f in t.fmus))

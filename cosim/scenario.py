@@ -8,7 +8,8 @@ otherwise the two reference runs of the paper are derived from its ``[path]`` se
 - ``coordinated``: torque-optimal phase I, the grasp, then phase II (Figs. 3a, 3b).
 
 Every key is checked: an unknown key, a wrong type or length, or a non-positive duration or
-period is a :class:`ScenarioError` that names it.
+period is a :class:`ScenarioError` that names it. Every key is required except those of
+:data:`cosim.parameters.OPTIONAL` (``control.saturate``), which have a default.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ class ScenarioError(ValueError):
     """The scenario (file or override) is invalid; the message names the key."""
 
 
-# section -> key -> (kind, length or None). kind: "float", "vec", "str", "int"
+# section -> key -> (kind, length or None). kind: "float", "vec", "bool"
 SCHEMA: dict[str, dict[str, tuple[str, int | None]]] = {
     "initial": {
         "arm1_q_deg": ("vec", 6), "arm2_q_deg": ("vec", 6), "rw_q_deg": ("vec", 3),
@@ -44,7 +45,8 @@ SCHEMA: dict[str, dict[str, tuple[str, int | None]]] = {
         "individual_duration": ("float", None), "phase1_duration": ("float", None),
         "phase2_duration": ("float", None),
     },
-    "control": {"period": ("float", None), "kp": ("float", None), "kd": ("float", None)},
+    "control": {"period": ("float", None), "kp": ("float", None), "kd": ("float", None),
+                "saturate": ("bool", None)},
 }
 POSITIVE = {"target.mass", "path.individual_duration", "path.phase1_duration",
             "path.phase2_duration", "control.period"}
@@ -124,6 +126,10 @@ def reference_runs(data: dict[str, Any]) -> dict[str, list[Phase]]:
 
 
 def _check_value(dotted: str, value: Any, kind: str, length: int | None) -> Any:
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{dotted} must be true or false, got {value!r}")
+        return value
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"{dotted} must be a number, got {value!r}")
@@ -180,9 +186,20 @@ def _parse_phase(run: str, k: int, raw: Any) -> Phase:
                  events_at_end=events)
 
 
+def with_defaults(data: dict[str, Any]) -> dict[str, Any]:
+    """A copy of the data with the optional keys it leaves out set to their defaults."""
+    data = copy.deepcopy(data)
+    for dotted, value in parameters.OPTIONAL.items():
+        section, key = dotted.split(".", 1)
+        sec = data.get(section)
+        if isinstance(sec, dict):
+            sec.setdefault(key, value)
+    return data
+
+
 def validate(data: dict[str, Any], path: Path | None = None) -> Scenario:
     """Check a scenario dictionary against the schema; returns the Scenario."""
-    data = copy.deepcopy(data)
+    data = with_defaults(data)
     known_top = set(SCHEMA) | {"robot", "runs"}
     unknown = set(data) - known_top
     if unknown:
@@ -270,4 +287,4 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Scenario:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: {e}") from None
-    return validate(apply_overrides(data, overrides or []), path=path.resolve())
+    return validate(apply_overrides(with_defaults(data), overrides or []), path=path.resolve())

@@ -85,12 +85,18 @@ EXEMPT = [
     (_CONTROLLERS, r"ctrl\.(dls_active|dls_lambda|singular_time)$", r".",
      "0 in every state tried (ctrl.sigma_min >= dls.eps): the switch, its damping and how long "
      "it has been on change only near a singularity"),
+    (("space_robot_plant*",), r"actuator\.saturated$", r"(tau\[|actuator\.saturate$)",
+     "0 in every state tried: actuator.saturate clips only a torque beyond its URDF effort "
+     "limit (100 N m), which no perturbation here reaches"),
+    (("space_robot_plant*",), r"power$", r"actuator\.saturate$",
+     "the switch changes the applied torques only beyond the effort limits (as above)"),
 ]
 
 #: Quantities that change only at communication points or events: discrete (or Integer,
 #: Boolean) wherever an FMU has them.
 DISCRETE = {"solver.nSteps", "solver.nRHS", "solver.projection_v", "solver.projection_w",
-            "KE_lost", "captured", "ctrl.started", "ctrl.phase", "ctrl.dls_active"}
+            "KE_lost", "captured", "ctrl.started", "ctrl.phase", "ctrl.dls_active",
+            "actuator.saturated"}
 
 
 def _ids(p: Path) -> str:
@@ -377,18 +383,23 @@ def test_initial_unknowns_list_exactly_the_knowns_they_depend_on(
 
 def test_the_plants_structure_is_what_its_physics_says() -> None:
     """The dependencies that matter to an importer, spelled out for the plant: at communication
-    points only power depends on the torques and a capture changes the velocities, not the
-    positions or the momentum; in Initialization Mode grasp does nothing."""
+    points only power depends on the torques (and the count of the torques clipped at their
+    effort limits, which the reaction wheels have none of) and a capture changes the velocities,
+    not the positions or the momentum; in Initialization Mode grasp does nothing."""
     for suffix in ("", "_fmi3"):
         md = _description(fmu_dir() / f"{pm.PLANT}{suffix}.fmu")
         outputs, initial = _part(md, False), _part(md, True)
         taus = {f"tau[{i}]" for i in range(1, 16)}
-        assert {u for u, ks in outputs.declared.items() if ks & taus} == {"power"}
+        assert {u for u, ks in outputs.declared.items() if ks & taus} == \
+            {"power", "actuator.saturated"}
+        assert outputs.declared["power"] == taus | {"grasp"}
+        assert outputs.declared["actuator.saturated"] == {f"tau[{i}]" for i in range(1, 13)}
         on_grasp = {u for u, ks in outputs.declared.items() if "grasp" in ks}
         assert {"qd[1]", "base.v[1]", "hand2.w[3]", "KE", "KE_lost", "captured"} <= on_grasp
         assert not on_grasp & {"q[1]", "hand1.r[1]", "P[1]", "L[2]", "com[3]", "E_abs"}
         assert all("grasp" not in ks for ks in initial.declared.values())
         assert initial.declared["base.r[1]"] == {"base.r_start[1]"}
         assert initial.declared["solver.rtol_effective"] == {"solver.rtol"}
-        assert initial.declared["power"] == taus | {f"qd_start[{i}]" for i in range(1, 16)}
+        assert initial.declared["power"] == taus | {f"qd_start[{i}]" for i in range(1, 16)} | \
+            {"actuator.saturate"}
         assert initial.declared["E_abs"] == set()

@@ -46,8 +46,9 @@ def _targets() -> list[tuple[pm.Entry, pm.Target, str]]:
 
 
 def test_the_table_reads_known_scenario_keys_once() -> None:
-    """Each key is one of the schema's, of the kind the entry says (number or vector), used by
-    one entry only; names are distinct (they become C fields and macros)."""
+    """Each key is one of the schema's, of the kind the entry says (number, vector or switch),
+    used by one entry only; names are distinct (they become C fields and macros); the optional
+    keys are the entries with a default."""
     keys = [k for e in pm.TABLE for k in e.keys]
     assert len(keys) == len(set(keys))
     assert len({e.name for e in pm.TABLE}) == len(pm.TABLE)
@@ -55,7 +56,8 @@ def test_the_table_reads_known_scenario_keys_once() -> None:
         for dotted in e.keys:
             section, key = dotted.split(".")
             kind, _ = sc.SCHEMA[section][key]
-            assert kind == ("float" if e.scalar else "vec"), dotted
+            assert kind == ("bool" if e.boolean else "float" if e.scalar else "vec"), dotted
+            assert (dotted in pm.OPTIONAL) == (e.default is not None), dotted
         assert all(f in FMUS for t in e.targets for f in t.fmus), e.name
 
 
@@ -71,8 +73,12 @@ def test_every_target_is_a_variable_of_its_fmu_in_the_unit_and_with_the_start_va
     for name, value in expected.items():
         assert name in variables, f"{ident}{version} has no variable {name}"
         v = variables[name]
-        assert v.type in ("Real", "Float64"), name
         assert v.causality in causality, (name, v.causality)
+        if entry.boolean:  # a switch: a Boolean without a unit
+            assert v.type == "Boolean" and _unit(v) is None, name
+            assert _start(v) is value, (name, v.start, value)
+            continue
+        assert v.type in ("Real", "Float64"), name
         assert _unit(v) == entry.unit, (name, _unit(v), entry.unit)
         assert float(v.start) == value, (name, v.start, value)  # %.17g: the same double
     # a vector has no element beyond the table's
@@ -106,16 +112,23 @@ def test_the_generator_needs_the_standard_library_only(tmp_path: Path) -> None:
     assert out.read_text() == pm.c_header(RAW, PAPER.name)
 
 
-def _start_values(ident: str, names: Any) -> dict[str, float]:
+def _start(v: ScalarVariable) -> float | bool:
+    if v.type == "Boolean":
+        return str(v.start).lower() in ("true", "1")
+    return float(v.start)
+
+
+def _start_values(ident: str, names: Any) -> dict[str, float | bool]:
     variables = {v.name: v for v in _description(ident, "").modelVariables}
-    return {n: float(variables[n].start) for n in names}
+    return {n: _start(variables[n]) for n in names}
 
 
 def test_the_master_sets_the_plant_to_its_own_start_values_for_the_paper_scenario() -> None:
     scn = sc.load(PAPER)
     p = scn.plant_parameters()
-    assert len(p) == 15 + 3 + 4 + 1 + 3 + 3 + 4 + 3 + 3
+    assert len(p) == 15 + 3 + 4 + 1 + 3 + 3 + 4 + 3 + 3 + 1
     assert p == _start_values(pm.PLANT, p)
+    assert p["actuator.saturate"] is False
 
 
 @pytest.mark.parametrize(("run", "ident"), [("individual", pm.RAC),

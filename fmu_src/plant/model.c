@@ -54,9 +54,11 @@ typedef struct {
   double rtol, atol, max_step;
   char method_name[FMU_STRING_LEN];          /* solver.method */
   int method;                                /* its index in METHODS (check_method) */
+  int saturate;                              /* actuator.saturate */
   /* ---- inputs ---- */
   double tau[RBD_MAX_DOF];
   int grasp;
+  double tau_applied[RBD_MAX_DOF]; /* tau, clipped to the effort limits with actuator.saturate */
   /* ---- state ---- */
   int nx;
   double x[NX_MAX];
@@ -79,6 +81,7 @@ typedef struct {
   double joint_r[RBD_MAX_DOF][3];  /* joint positions (body frame origins), for drawing */
   int captured_out;
   double P[3], L[3], com[3], ke, power, e_abs, tau_sq, work;
+  double saturated; /* actuator.saturated: joints whose torque is clipped */
 } plant_vars;
 
 /* Everything rbd_fk's results depend on besides the robot (read at instantiation, the same in
@@ -220,7 +223,7 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
   int i;
   (void)t;
   memset(rt->Q, 0, 6 * sizeof(double));
-  memcpy(rt->Q + 6, d->tau, (size_t)n * sizeof(double));
+  memcpy(rt->Q + 6, d->tau_applied, (size_t)n * sizeof(double));
   if (rbd_aba(m, &rt->rd, u, rt->Q, xd + IX_U(n)) != 0) return -1; /* unrecoverable */
   memcpy(xd + IX_R0, u, 3 * sizeof(double));
   {
@@ -258,10 +261,10 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
     }
   }
   for (i = 0; i < n; ++i) {
-    double p = d->tau[i] * u[6 + i];
+    double p = d->tau_applied[i] * u[6 + i];
     e_abs += fabs(p);
     work += p;
-    tau_sq += d->tau[i] * d->tau[i];
+    tau_sq += d->tau_applied[i] * d->tau_applied[i];
   }
   xd[IX_E(n)] = e_abs;
   xd[IX_E(n) + 1] = tau_sq;
@@ -273,12 +276,25 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
 
 /* ---- outputs ----------------------------------------------------------------------------- */
 
-/* Actuator power tau . phidot: the only output that depends on the torques directly. */
-static void actuator_power(plant_vars *d) {
+/* The torques the actuators apply: the inputs, each clipped to +-its URDF effort limit when
+ * actuator.saturate is on (a joint without a limit, effort 0, is never clipped); the outputs
+ * that depend on the torques directly: the count of clipped joints and the actuator power
+ * tau . phidot of the applied torques. */
+static void actuator_outputs(plant_vars *d) {
   const double *u = d->x + IX_U(d->n);
-  int i;
+  int i, clipped = 0;
   d->power = 0.0;
-  for (i = 0; i < d->n; ++i) d->power += d->tau[i] * u[6 + i];
+  for (i = 0; i < d->n; ++i) {
+    const double limit = d->robot.bodies[i + 1].effort_limit, tau = d->tau[i];
+    double applied = tau;
+    if (d->saturate && limit > 0.0 && fabs(tau) > limit) {
+      applied = tau > 0.0 ? limit : -limit;
+      ++clipped;
+    }
+    d->tau_applied[i] = applied;
+    d->power += applied * u[6 + i];
+  }
+  d->saturated = (double)clipped;
 }
 
 /* Every output from the state d->x and its kinematics, already in rt->rd (rbd_fk and rbd_fk_vel
@@ -340,7 +356,7 @@ static void outputs_from_kinematics(plant_vars *d, plant_runtime *rt) {
     d->ke += 0.5 * mt * (tv[0] * tv[0] + tv[1] * tv[1] + tv[2] * tv[2]) +
              0.5 * (tw[0] * Lt[0] + tw[1] * Lt[1] + tw[2] * Lt[2]);
   }
-  actuator_power(d);
+  actuator_outputs(d);
   d->e_abs = x[IX_E(n)];
   d->tau_sq = x[IX_E(n) + 1];
   d->work = x[IX_E(n) + 2];
@@ -367,7 +383,7 @@ static fmi2Status update_outputs(fmu_instance *inst) {
     state_from_parameters(inst, 1);
     return fmi2OK;
   }
-  if (process_grasp_edge(inst, inst->time) == 0) actuator_power((plant_vars *)inst->vars);
+  if (process_grasp_edge(inst, inst->time) == 0) actuator_outputs((plant_vars *)inst->vars);
   return fmi2OK;
 }
 
@@ -609,6 +625,7 @@ static int load_robot(fmu_instance *inst, const char *resource_dir) {
   snprintf(d->method_name, FMU_STRING_LEN, "%s", PLANT_METHOD);
   d->method = find_method(d->method_name);
   if (d->method < 0) return -1;
+  d->saturate = scn->saturate != 0.0;
   return 0;
 }
 
@@ -853,6 +870,21 @@ static void add_effective_tolerances(fmu_instance *inst, plant_vrs *vr) {
                                   &d->atol_eff, "solver.atol_effective");
 }
 
+/* The actuators' saturation: the switch and how many joints it clips (after every other variable,
+ * so that their value references are those of a plant without it). */
+static void add_actuator(fmu_instance *inst, plant_vrs *vr) {
+  plant_vars *d = (plant_vars *)inst->vars;
+  vr->saturate = fmu_var_add(inst, "actuator.saturate", FMU_BOOLEAN, FMU_PARAMETER, FMU_FIXED,
+                             NULL, NULL,
+                             "Clip each torque input to +-its joint's URDF effort limit (<limit "
+                             "effort>) before it acts; a joint without one is never clipped",
+                             &d->saturate);
+  vr->saturated = fmu_var_add_real(inst, FMU_OUTPUT, FMU_DISCRETE, "1", NULL,
+                                   "Number of joints whose torque input actuator.saturate clips "
+                                   "over the step from this communication point (a count)",
+                                   &d->saturated, "actuator.saturated");
+}
+
 static int build(fmu_instance *inst, const char *resource_dir) {
   plant_vars *d = (plant_vars *)inst->vars;
   const char *jn[RBD_MAX_DOF];
@@ -871,6 +903,7 @@ static int build(fmu_instance *inst, const char *resource_dir) {
   add_target_outputs(inst, jn, &vr);
   add_balance_outputs(inst, &vr);
   add_effective_tolerances(inst, &vr);
+  add_actuator(inst, &vr);
   if (inst->vt.overflow) return -1;
   return plant_declare_dependencies(inst, &d->robot, &vr);
 }
@@ -1199,6 +1232,7 @@ static fmi2Status do_step(fmu_instance *inst, double t, double h) {
       return fmi2Error;
     }
   if (process_grasp_edge(inst, t) != 0) return fmi2Error;
+  actuator_outputs(d); /* the torques applied over the step */
   if (integrate(inst, t, h, &nsteps, &nrhs) != 0) return fmi2Error;
   if (project_invariants(inst) != 0) {
     fmu_log(inst, fmi2Error, FMU_LOG_STATUS_ERROR,

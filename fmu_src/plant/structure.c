@@ -1,13 +1,15 @@
 /* structure.c -- the plant's ModelStructure (structure.h).
  *
  * At communication points (<Outputs>) every output is a function of the state, so none depends
- * on an input, except: `power` = tau . qd depends on the torques, and a grasp edge is applied at
- * the communication point where it is set (model.c), so every velocity and what is computed from
- * the velocities (KE, KE_lost, power) and `captured` depend on `grasp`. Positions, the momentum
- * (which the capture keeps), the energy integrals and the solver's counters do not.
+ * on an input, except: `power` = tau . qd depends on the torques, `actuator.saturated` (how many
+ * torques actuator.saturate clips) on those of the joints with an effort limit, and a grasp edge
+ * is applied at the communication point where it is set (model.c), so every velocity and what is
+ * computed from the velocities (KE, KE_lost, power) and `captured` depend on `grasp`. Positions,
+ * the momentum (which the capture keeps), the energy integrals and the solver's counters do not.
  *
  * In Initialization Mode (<InitialUnknowns>) the outputs follow the parameters: the state is the
- * one of the *_start values, the torques enter `power` only, and `grasp` acts from the first
+ * one of the *_start values, the torques enter `power` and `actuator.saturated` only (and so does
+ * actuator.saturate when a joint has an effort limit), and `grasp` acts from the first
  * communication point on. A dependency is structural -- it holds for every value of the
  * parameters -- and is left out only where the robot model makes it vanish identically: a point
  * on the axis of the revolute joint that turns it (the next joint's position, a centre of mass on
@@ -137,6 +139,18 @@ static int moves_inertia(const rbd_model *m, int j) {
 /* Whether joint j's rate carries mass: the angular momentum and the kinetic energy depend on it. */
 static int carries_mass(const rbd_model *m, int j) {
   return m->bodies[j].inertia.mass > 0 || mass_below(m, j);
+}
+
+/* The number of joints with an effort limit (the only ones actuator.saturate clips) and, if
+ * limited is not NULL, their indices (0-based). */
+static int effort_limits(const rbd_model *m, int *limited) {
+  int j, n = 0;
+  for (j = 1; j < m->nbodies; ++j)
+    if (m->bodies[j].effort_limit > 0.0) {
+      if (limited) limited[n] = j - 1;
+      ++n;
+    }
+  return n;
 }
 
 /* ---- the initial unknowns ------------------------------------------------------------------- */
@@ -300,7 +314,11 @@ static int declare_initial(fmu_instance *inst, const rbd_model *m, const plant_v
   rc |= declare_energy_and_angular_momentum(inst, m, vr);
   ks_clear(&s);
   ks_range(&s, vr->qd_start, n);
+  if (effort_limits(m, NULL) > 0) ks_elem(&s, vr->saturate, 0);
   rc |= ks_declare(inst, &s, vr->power);
+  ks_clear(&s);
+  if (effort_limits(m, NULL) > 0) ks_elem(&s, vr->saturate, 0);
+  rc |= ks_declare(inst, &s, vr->saturated);
   /* solver.method and solver.maxStep act from the first step on: no output or calculated
    * parameter depends on them in Initialization Mode */
   rc |= declare_copies(inst, vr->rtol_eff, vr->rtol, 1);
@@ -327,8 +345,9 @@ static int declare_grasp(fmu_instance *inst, const plant_vrs *vr, int n) {
 }
 
 int plant_declare_dependencies(fmu_instance *inst, const rbd_model *robot, const plant_vrs *vr) {
-  fmi2ValueReference tau[RBD_MAX_DOF];
-  const int n = robot->ndof;
+  fmi2ValueReference tau[RBD_MAX_DOF], limited_tau[RBD_MAX_DOF];
+  int limited[RBD_MAX_DOF];
+  const int n = robot->ndof, nlimited = effort_limits(robot, limited);
   int k, rc = 0;
   for (k = 0; k < inst->vt.nvars; ++k) {
     fmu_causality c = inst->vt.vars[k].causality;
@@ -336,6 +355,8 @@ int plant_declare_dependencies(fmu_instance *inst, const rbd_model *robot, const
   }
   for (k = 0; k < n; ++k) tau[k] = (fmi2ValueReference)(vr->tau + k);
   rc |= fmu_var_add_deps(inst, vr->power, tau, n, FMU_DEP_ALWAYS);
+  for (k = 0; k < nlimited; ++k) limited_tau[k] = (fmi2ValueReference)(vr->tau + limited[k]);
+  rc |= fmu_var_add_deps(inst, vr->saturated, limited_tau, nlimited, FMU_DEP_ALWAYS);
   rc |= declare_grasp(inst, vr, n);
   rc |= declare_initial(inst, robot, vr);
   return rc || inst->vt.overflow ? -1 : 0;

@@ -19,7 +19,7 @@ typedef struct {
   int q_start, qd_start, base_r_start, base_quat_start, base_v_start, base_w_start;
   int target_mass, target_size, target_r_start, target_quat_start, target_v_start,
       target_w_start;
-  int grasp_r_start[2], hand_link[2], rtol, atol;
+  int grasp_r_start[2], hand_link[2], rtol, atol, saturate;
   /* outputs */
   int base_r, base_quat, base_v, base_w, q, qd;
   int hand_r[2], hand_quat[2], hand_v[2], hand_w[2];
@@ -27,7 +27,7 @@ typedef struct {
   int grasp_r[2], grasp_v[2];
   int joint_r; /* joint i's position: joint_r + 3 i + c */
   int captured, P, L, com, ke, ke_lost, e_abs, tau_sq, work;
-  int n_steps, n_rhs, proj_v, proj_w, power;
+  int n_steps, n_rhs, proj_v, proj_w, power, saturated;
   /* calculated parameters */
   int rtol_eff, atol_eff;
 } plant_vrs;
