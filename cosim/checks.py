@@ -7,7 +7,9 @@ names it, before any step is taken and before anything is written.
 - every parameter value has its variable's type, causality and declared range
   (:func:`check_parameter_values`);
 - the controllers' robot model is the plant's (:func:`check_robot_models`);
-- the memory the result tables need is available (:func:`check_memory`);
+- the results fit on the results folder's file system (:func:`check_space`): the files the
+  invocation writes and the result tables that exceed the memory limit, which are kept on disk
+  there (:mod:`cosim.tables`);
 - a dry pass (:func:`dry_start`): the plant is initialised with its start values, and every
   phase's controller is instantiated and initialised with the parameters the master will set,
   then freed. The goals of a phase after the first are the plant's grasp points when that phase
@@ -23,7 +25,7 @@ import contextlib
 import hashlib
 import io
 import math
-import os
+import shutil
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -35,13 +37,19 @@ from fmpy.model_description import ScalarVariable
 from cosim.fmu import FmuError, FmuInstance, LoadedFmu
 from cosim.robot import read_urdf
 from cosim.scenario import Phase
+from cosim.tables import LIMIT_VARIABLE, nearest_folder
 
 #: Relative tolerance of "the period divides the duration" (and the output interval).
 DIVIDES_RTOL = 1e-9
 #: Default time between CSV rows (s), rounded to a whole number of periods.
 DEFAULT_OUTPUT_INTERVAL = 0.01
-#: The result tables of an invocation may take at most this fraction of the available memory.
-MEMORY_FRACTION = 0.5
+#: Bytes per number of a result CSV, at most (``%.12g`` and a comma take 19 or fewer).
+CSV_VALUE_BYTES = 25
+#: Bytes of a run's own figures and sidecars (.snapshots.png, .tau.png, .columns.json,
+#: .phases.csv), of its HTML viewer, and of the paper's figures and REPORT.md, at most.
+RUN_FILES_BYTES = 2 * 10**6
+VIEWER_BYTES = 10 * 10**6
+PAPER_FILES_BYTES = 2 * 10**6
 ROBOT_URDF = "resources/robot.urdf"
 #: The instance names of the dry pass end with this.
 DRY_PASS = "(dry pass)"
@@ -183,38 +191,48 @@ def check_robot_models(plant: LoadedFmu, plans: Sequence[PhasePlanLike]) -> None
             "give the controller a model deliberately with --param model.urdf=FILE")
 
 
-# ---- memory ------------------------------------------------------------------------------------
+# ---- disk space --------------------------------------------------------------------------------
 
-def table_shape(plant: LoadedFmu, plans: Sequence[PhasePlanLike]) -> tuple[int, int]:
-    """(rows, columns) of a run's result table (:class:`cosim.master.Recorder`)."""
-    diagnostics = {f"{p.path.stem}.{n}" for p in plans for n in p.diagnostics}
-    cols = 3 + len(plant.names("output")) + len(plant.names("output", "Boolean")) \
-        + len(plant.names("input")) + len(diagnostics)
-    return sum(p.steps for p in plans) + 1, cols
-
-
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (MemAvailable, else the free pages)."""
-    with contextlib.suppress(OSError, ValueError, StopIteration):
-        with open("/proc/meminfo") as f:
-            line = next(ln for ln in f if ln.startswith("MemAvailable:"))
-        return int(line.split()[1]) * 1024
-    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+def size_text(n: float) -> str:
+    """12345678 -> '12.3 MB'."""
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} bytes"
 
 
-def check_memory(tables: Mapping[str, tuple[int, int]], available: int | None = None) -> None:
-    """The runs' tables (rows x columns of 8-byte numbers, all kept until they are written, and
-    the largest once more while it is converted) fit in MEMORY_FRACTION of the memory."""
-    sizes = {name: 8 * rows * cols for name, (rows, cols) in tables.items()}
-    need = sum(sizes.values()) + max(sizes.values(), default=0)
-    have = MEMORY_FRACTION * (available_memory() if available is None else available)
-    if need > have:
-        each = ", ".join(f"{name}: {rows} rows x {cols} columns = {sizes[name] / 2**30:.3g} GiB"
-                         for name, (rows, cols) in tables.items())
-        raise CheckError(f"the result tables need about {need / 2**30:.3g} GiB ({each}; the "
-                         "largest counted twice), more than "
-                         f"{MEMORY_FRACTION:.0%} of the {have / MEMORY_FRACTION / 2**30:.3g} GiB "
-                         "of memory available: use a longer control.period or shorter phases")
+def space_needed(tables: Mapping[str, tuple[int, int, int]], every: int, on_disk: int, *,
+                 figures: bool, viewer: bool, paper: bool) -> dict[str, int]:
+    """The bytes an invocation puts on the results folder's file system, at most, by what:
+    the CSV files (``tables``: run -> rows, columns and phases of its table; every
+    ``every``-th row is written, and each phase's first row and the last), the figures
+    (``figures``: each run's; ``viewer``: its HTML viewer; ``paper``: the paper's figures and
+    REPORT.md) and the tables kept on disk while the runs last (``on_disk`` bytes)."""
+    csv = sum(CSV_VALUE_BYTES * cols * (math.ceil(rows / every) + 2 * phases + 2)
+              for rows, cols, phases in tables.values())
+    drawn = len(tables) * (RUN_FILES_BYTES + VIEWER_BYTES * viewer) * figures \
+        + PAPER_FILES_BYTES * paper
+    return {"CSV files": csv, "figures": drawn,
+            f"result tables beyond the memory limit ({LIMIT_VARIABLE})": on_disk}
+
+
+def free_bytes(folder: Path) -> int:
+    """Bytes free to this user on the file system of ``folder`` (or of its nearest existing
+    parent)."""
+    return shutil.disk_usage(nearest_folder(folder)).free
+
+
+def check_space(target: Path, need: Mapping[str, int]) -> None:
+    """What the invocation writes (``need``: bytes by what, :func:`space_needed`) fits on the
+    file system of the results folder ``target``, where its staging folder and the tables kept
+    on disk go."""
+    total, free = sum(need.values()), free_bytes(target.parent)
+    if total > free:
+        parts = ", ".join(f"{what} {size_text(n)}" for what, n in need.items() if n)
+        raise CheckError(f"results folder {target}: the invocation needs about "
+                         f"{size_text(total)} ({total} bytes: {parts}) on its file system, which "
+                         f"has {size_text(free)} ({free} bytes) free: free some space, or use a "
+                         "longer control.period, shorter phases or a longer --output-interval")
 
 
 # ---- the dry pass ------------------------------------------------------------------------------
@@ -315,26 +333,39 @@ def _hand_link(plan: PhasePlanLike, k: int) -> str | None:
     return None if v is None or v.start is None else str(v.start)
 
 
+def _given(params: Mapping[str, Any], name: str) -> np.ndarray | None:
+    keys = [f"{name}[{c}]" for c in (1, 2, 3)]
+    ok = all(isinstance(params.get(k), int | float) for k in keys)
+    return np.array([float(params[k]) for k in keys]) if ok else None
+
+
 def check_reach(urdf: Path, plans: Sequence[PhasePlanLike], y: np.ndarray,
-                index: Mapping[str, int]) -> None:
+                index: Mapping[str, int],
+                goals: Mapping[int, Mapping[str, Any]] | None = None) -> None:
     """Each grasp point that a phase's controller takes as hand k's goal (it has ``goalk.r``)
     lies within arm k's reach from its first moving joint, at the start (the plant outputs
-    ``y``; the base and the target move during a run, by a few centimetres in the paper's)."""
-    done: set[tuple[int, str]] = set()
+    ``y``; the base and the target move during a run, by a few centimetres in the paper's).
+    ``goals``: a phase's (by its index) controller parameters where they give the goals
+    themselves (an SSP's): each ``goalk.r`` must be within reach too."""
+    done: set[tuple[int, str, tuple[float, ...]]] = set()
     for plan in plans:
         for k in (1, 2):
             link = _hand_link(plan, k)
-            if f"goal{k}.r[1]" not in plan.fmu.variables or link is None or (k, link) in done:
+            if f"goal{k}.r[1]" not in plan.fmu.variables or link is None:
                 continue
-            done.add((k, link))
             joint, reach = arm_reach(urdf, link)
-            grasp, shoulder = _vec(y, index, f"grasp{k}.r"), _vec(y, index, f"{joint}.r")
-            if grasp is None or shoulder is None:
-                continue
-            dist = float(np.linalg.norm(grasp - shoulder))
-            if dist > reach:
-                at = ", ".join(f"{c:.4g}" for c in grasp)
-                raise CheckError(
-                    f"{_where(plan)}: grasp point {k} at ({at}) m is {dist:.4g} m from "
-                    f"{joint}, beyond the reach of hand {k} ({link}): {reach:.4g} m (the sum "
-                    "of its joint-to-joint distances in the plant's URDF)")
+            shoulder = _vec(y, index, f"{joint}.r")
+            points = {f"grasp point {k}": _vec(y, index, f"grasp{k}.r"),
+                      f"the goal of hand {k} (goal{k}.r)":
+                      _given((goals or {}).get(plan.index, {}), f"goal{k}.r")}
+            for what, point in points.items():
+                if point is None or shoulder is None or (k, link, tuple(point)) in done:
+                    continue
+                done.add((k, link, tuple(point)))
+                dist = float(np.linalg.norm(point - shoulder))
+                if dist > reach:
+                    at = ", ".join(f"{c:.4g}" for c in point)
+                    raise CheckError(
+                        f"{_where(plan)}: {what} at ({at}) m is {dist:.4g} m from {joint}, "
+                        f"beyond the reach of hand {k} ({link}): {reach:.4g} m (the sum of its "
+                        "joint-to-joint distances in the plant's URDF)")

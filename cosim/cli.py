@@ -59,6 +59,9 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--param", action="append", default=[], metavar="[PHASE:]NAME=VALUE",
                    help="set a controller FMU parameter (e.g. 1:nullspace_damping=2.0)")
     p.add_argument("--plant", help="plant FMU (default: the built one)")
+    p.add_argument("--saturate", action="store_true",
+                   help="the plant clips each torque to +-its joint's URDF effort limit before "
+                   "it acts (the scenario key control.saturate = true)")
     p.add_argument("--no-validate", action="store_true",
                    help="skip fmpy's validation of the FMUs (for an FMU it rejects for cosmetic "
                    "reasons); a warning is printed, the connection checks still apply")
@@ -68,7 +71,7 @@ def _scenario_options(args: argparse.Namespace) -> tuple[Scenario, dict[str, Any
     """The scenario of the options and the master's keyword arguments for its FMUs."""
     from cosim.scenario import load
 
-    scn = load(args.scenario, args.set)
+    scn = load(args.scenario, [*args.set, *(["control.saturate=true"] if args.saturate else [])])
     controllers = {k: v[-1] for k, v in _phase_keyed(args.controller, "=", "--controller").items()}
     for spec in controllers.values():
         if spec.endswith(".fmu") and not Path(spec).exists():
@@ -98,7 +101,7 @@ def _command(args: argparse.Namespace) -> dict[str, Any]:
     """The options as given, for the manifest."""
     return {"argv": sys.argv[1:] if args.argv is None else args.argv, "set": args.set,
             "param": args.param, "controller": args.controller, "plant": args.plant,
-            "run": args.run, "output_interval": args.output_interval}
+            "saturate": args.saturate, "run": args.run, "output_interval": args.output_interval}
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -130,13 +133,13 @@ def _add_ssp_run_options(r: argparse.ArgumentParser) -> None:
 
 
 def _cmd_run_ssp(args: argparse.Namespace, out: Path) -> int:
-    from cosim.jobs import rows_every, run_and_write
+    from cosim.jobs import plan_tables, rows_every, run_and_write
     from cosim.manifest import ssp_inputs
     from cosim.ssp_run import SspRun
 
     scenario_only = {"--scenario": args.scenario != str(DEFAULT_SCENARIO), "--set": args.set,
                      "--controller": args.controller, "--param": args.param,
-                     "--plant": args.plant, "--run": args.run}
+                     "--plant": args.plant, "--saturate": args.saturate, "--run": args.run}
     given = [k for k, v in scenario_only.items() if v]
     if given:
         raise ValueError(f"{', '.join(given)}: scenario options do not apply to a run from an "
@@ -144,10 +147,13 @@ def _cmd_run_ssp(args: argparse.Namespace, out: Path) -> int:
     validate = _validate(args)
     with SspRun(args.ssp, step=args.step, validate=validate) as system:
         every = rows_every(args.output_interval, system.period)
+        storage = plan_tables(out, {system.name: (*system.table_shape, 1, system.table_bytes)},
+                              every, figures=False, viewer=False, paper=False)[system.name]
         inputs = ssp_inputs(Path(args.ssp), _command(args), period=system.period,
                             rows_every=every, validate=validate)
-        results, _ = run_and_write({system.name: lambda: system.run(not args.no_progress)}, out,
-                                   every, inputs=inputs)
+        results, _ = run_and_write(
+            {system.name: lambda: system.run(not args.no_progress, storage)}, out, every,
+            inputs=inputs)
     _print_results(results, out)
     return 0
 

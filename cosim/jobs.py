@@ -7,6 +7,11 @@ fails or is interrupted (SIGINT) ends the invocation: the runs completed before 
 as usual, it leaves ``<run>.failed.csv`` (the rows it computed, a header only if none) and
 ``<run>.failed.phases.csv`` with the reason, later runs are not started, and the error is
 raised after the folder is published.
+
+Memory stays bounded: a run's table that exceeds the memory limit is kept on disk
+(:mod:`cosim.tables`), and the CSV files and the summary read the tables in chunks of rows.
+Before anything runs, the files the invocation writes and the tables kept on disk must fit on
+the results folder's file system (:func:`cosim.checks.check_space`).
 """
 
 from __future__ import annotations
@@ -23,8 +28,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from cosim import columns, manifest
-from cosim.checks import check_memory, check_phase_numbers, rows_every
+from cosim import columns, manifest, tables
+from cosim.checks import check_phase_numbers, check_space, rows_every, space_needed
 from cosim.couplings import DEFAULT_COUPLING
 from cosim.master import (
     PhaseRecord,
@@ -41,6 +46,7 @@ from cosim.results import (
     Staging,
     check_folder,
     write_csv_atomic,
+    write_csv_chunks_atomic,
     write_text_atomic,
 )
 from cosim.scenario import Scenario
@@ -48,24 +54,28 @@ from cosim.scene import Run as DrawnRun
 from cosim.scene import from_result
 from cosim.summary import summarize, to_markdown
 
-__all__ = ["decimate", "rows_every", "run", "run_all", "run_and_write", "write_run",
-           "write_text_atomic"]
+__all__ = ["decimate", "decimated", "rows_every", "run", "run_all", "run_and_write",
+           "write_run", "write_text_atomic"]
+
+
+def decimated(result: RunResult, every: int) -> Iterator[pd.DataFrame]:
+    """Every n-th row, plus each phase's first row and the final row, chunk by chunk of the
+    table (an empty table as it is)."""
+    df = result.table
+    n = len(df)
+    if not n:
+        yield df
+        return
+    marks = np.array(sorted({n - 1} | {r for p in result.phases
+                                       for r in (p.row_start, p.row_end) if r < n}))
+    for a, b in tables.row_chunks(0, n):
+        rows = np.arange(a, b)
+        yield df.iloc[a:b][(rows % max(every, 1) == 0) | np.isin(rows, marks)]
 
 
 def decimate(result: RunResult, every: int) -> pd.DataFrame:
-    """Every n-th row, plus each phase's first row and the final row (an empty table as it
-    is)."""
-    df = result.table
-    n = len(df)
-    keep = np.zeros(n, dtype=bool)
-    keep[::max(every, 1)] = True
-    if n:
-        keep[-1] = True
-    for p in result.phases:
-        for row in (p.row_start, p.row_end):
-            if row < n:
-                keep[row] = True
-    return df[keep]
+    """The rows of :func:`decimated` in one table."""
+    return pd.concat(list(decimated(result, every)))
 
 
 def write_run(result: RunResult, out_dir: Path, every: int, failed: bool = False) -> Path:
@@ -74,7 +84,7 @@ def write_run(result: RunResult, out_dir: Path, every: int, failed: bool = False
     (a row with its status even if no phase started)."""
     name = f"{result.name}.failed" if failed else result.name
     path = out_dir / f"{name}.csv"
-    write_csv_atomic(decimate(result, every), path, float_format="%.12g")
+    write_csv_chunks_atomic(decimated(result, every), path, float_format="%.12g")
     phases = pd.DataFrame([asdict(p) for p in result.phases],
                           columns=[f.name for f in fields(PhaseRecord)])
     if failed and not len(phases):
@@ -226,6 +236,20 @@ def run_and_write(jobs: Mapping[str, Callable[[], RunResult]], out_dir: Path, ev
     return outcome.results, summary
 
 
+def plan_tables(target: Path, shapes: Mapping[str, tuple[int, int, int, int]], every: int, *,
+                figures: bool, viewer: bool, paper: bool) -> dict[str, tables.TableStorage]:
+    """Where each run's table goes (``shapes``: run -> rows, columns, phases and bytes of its
+    table): in memory while the invocation's tables fit in the memory limit, the others on
+    disk beside the results folder ``target`` (:func:`cosim.tables.plan`); checked first: the
+    files the invocation writes (``figures``, ``viewer``, ``paper`` as for
+    :func:`cosim.checks.space_needed`) and the tables on disk fit on its file system."""
+    storage = tables.plan({name: s[3] for name, s in shapes.items()}, target.parent)
+    on_disk = sum(s[3] for name, s in shapes.items() if storage[name].on_disk(s[3]))
+    check_space(target, space_needed({name: s[:3] for name, s in shapes.items()}, every,
+                                     on_disk, figures=figures, viewer=viewer, paper=paper))
+    return storage
+
+
 def run(planned: PlannedRun, progress: bool = True) -> RunResult:
     """Do one planned run (the tests wrap this to keep the results at full precision)."""
     return planned.run(progress)
@@ -264,7 +288,11 @@ def run_all(scenario: Scenario, runs: list[str], out_dir: Path, *,
                               controllers=_of_run(controllers, counts[name]),
                               phase_parameters=_of_run(phase_parameters, counts[name]),
                               coupling=coupling) for name in runs}
-        check_memory({name: p.table_shape for name, p in planned.items()})
+        storage = plan_tables(target, {name: (*p.table_shape, len(p.plans), p.table_bytes)
+                                       for name, p in planned.items()}, every, figures=True,
+                              viewer=viewer, paper={"individual", "coordinated"} <= set(runs))
+        for name, p in planned.items():
+            p.storage = storage[name]
         inputs = manifest.scenario_inputs(scenario, planned, command or {}, coupling=coupling,
                                           rows_every=every, validate=validate)
         jobs = {name: partial(run, p, progress) for name, p in planned.items()}

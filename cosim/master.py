@@ -73,7 +73,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from cosim import checks, parameters
+from cosim import checks, limits, parameters
 from cosim.couplings import COUPLINGS, DEFAULT_COUPLING
 from cosim.fmu import (
     BoolVector,
@@ -87,6 +87,7 @@ from cosim.fmu import (
 )
 from cosim.paths import fmu_dir
 from cosim.scenario import Phase, Scenario
+from cosim.tables import TableStorage
 from cosim.validation import validate_fmu
 
 log = logging.getLogger(__name__)
@@ -375,11 +376,17 @@ class PlannedRun:
     plant: LoadedFmu
     plans: list[_PhasePlan]
     coupling: str = DEFAULT_COUPLING
+    storage: TableStorage = field(default_factory=TableStorage)  # where its table goes
 
     @property
     def table_shape(self) -> tuple[int, int]:
         """(rows, columns) of the result table at the most."""
-        return checks.table_shape(self.plant, self.plans)
+        return _table_rows(self.plans), len(Recorder.layout(self.plant, _diagnostics(self.plans)))
+
+    @property
+    def table_bytes(self) -> int:
+        """The bytes of the result table at the most."""
+        return Recorder.nbytes(self.plant, _diagnostics(self.plans), _table_rows(self.plans))
 
     def fmus(self) -> list[LoadedFmu]:
         """The FMUs it uses, the plant first, each once."""
@@ -391,7 +398,17 @@ class PlannedRun:
 
     def run(self, progress: bool = True) -> RunResult:
         return _Simulation(self.scenario, self.name, self.plant, self.plans, progress,
-                           coupling=self.coupling).run()
+                           coupling=self.coupling, storage=self.storage).run()
+
+
+def _diagnostics(plans: Sequence[_PhasePlan]) -> list[tuple[str, list[str]]]:
+    """(FMU file stem, diagnostics) of each phase's controller, for the Recorder."""
+    return [(p.path.stem, p.diagnostics) for p in plans]
+
+
+def _table_rows(plans: Sequence[_PhasePlan]) -> int:
+    """The rows of a run's table at the most: one per step and the final state."""
+    return sum(p.steps for p in plans) + 1
 
 
 def plan(scenario: Scenario, run_name: str, cache: _FmuCache, *,
@@ -439,8 +456,9 @@ def _plan_run(scenario: Scenario, run_name: str, cache: _FmuCache, plant_fmu: st
               controllers: dict[int, str | Path],
               phase_parameters: dict[int, dict[str, Any]]) -> tuple[LoadedFmu, list[_PhasePlan]]:
     """The plant FMU and every phase's plan of a scenario's run, checked before anything runs:
-    the phases named exist, the FMUs connect, the robot models agree, the table fits in memory,
-    the FMUs accept their parameters (the dry pass) and the grasp points are within reach."""
+    the phases named exist, the FMUs connect, the robot models agree, the FMUs accept their
+    parameters (the dry pass) and the grasp points are within reach. (Whether the results fit
+    on disk is the invocation's check: :func:`cosim.checks.check_space`.)"""
     phases = scenario.runs[run_name]
     for option, keys in (("--controller", controllers), ("--param", phase_parameters)):
         checks.check_phase_numbers(option, [k for k in keys if k], {run_name: len(phases)})
@@ -451,7 +469,6 @@ def _plan_run(scenario: Scenario, run_name: str, cache: _FmuCache, plant_fmu: st
     _check_robot(plant_f, scenario)
     plans = _plan_phases(phases, plant_f, cache, scenario.period, controllers, phase_parameters)
     checks.check_robot_models(plant_f, plans)
-    checks.check_memory({run_name: checks.table_shape(plant_f, plans)})
     y, index = checks.dry_start(plant_f, scenario.plant_parameters(), plans,
                                 lambda p, y, i: controller_start_parameters(scenario, p, y, i))
     packed = plant_f.unzip_dir / checks.ROBOT_URDF
@@ -496,8 +513,10 @@ def _check_robot(plant: LoadedFmu, scenario: Scenario) -> None:
 
 
 class Recorder:
-    """The result table: its column layout and the writes of its rows (one array, allocated
-    for the whole run, which the FMUs' gets write straight into).
+    """The result table: its column layout (:meth:`layout`, the one owner of it) and the writes
+    of its rows (one array, allocated for the whole run, which the FMUs' gets write straight
+    into: in memory, or mapped from a file when it exceeds the memory limit, see
+    :mod:`cosim.tables`).
 
     Columns: time, phase, grasp command, the plant's Real outputs, its Boolean outputs, the
     torques, then each controller's diagnostics as ``<FMU file stem>.<name>`` (one column per
@@ -508,8 +527,8 @@ class Recorder:
     the FMI Boolean type of their own, converted to the result table's floats in :meth:`table`;
     phase and grasp are filled for a phase's rows at once (:meth:`fill`)."""
 
-    def __init__(self, plant: FmuInstance, diagnostics: list[tuple[str, list[str]]],
-                 n_rows: int) -> None:
+    def __init__(self, plant: FmuInstance, diagnostics: Sequence[tuple[str, Sequence[str]]],
+                 n_rows: int, storage: TableStorage | None = None) -> None:
         fmu = plant.fmu
         self.plant = plant
         self.outputs = fmu.names("output")
@@ -520,22 +539,38 @@ class Recorder:
         self.feedthrough = [u.variable.name for u in fmu.model_description.outputs
                             if u.variable.type == "Real" and u.dependencies is not None
                             and any(d.name in torque_set for d in u.dependencies)]
-        self._diag_cols: list[str] = []
-        for stem, names in diagnostics:
-            for n in names:
-                if f"{stem}.{n}" not in self._diag_cols:
-                    self._diag_cols.append(f"{stem}.{n}")
+        self.columns = self.layout(fmu, diagnostics)
         self._out_end = 3 + len(self.outputs)
         self._tau0 = self._out_end + len(self.booleans)
         self._diag0 = self._tau0 + len(self.torques)
+        self._diag_cols = self.columns[self._diag0:]
         self._ft_cols = np.array([3 + self.index[n] for n in self.feedthrough], dtype=np.intp)
         self._pft = plant.real_vector(self.feedthrough)
         self._pbool = plant.bool_vector(self.booleans)
-        self.columns = ["time", "phase", "grasp", *self.outputs, *self.booleans, *self.torques,
-                        *self._diag_cols]
-        self.data = np.full((n_rows, len(self.columns)), np.nan)
-        self.bools = np.zeros((n_rows, len(self.booleans)), dtype=plant.bool_dtype)
+        self.on_disk, (self.data, self.bools) = (storage or TableStorage()).arrays(
+            [((n_rows, len(self.columns)), np.dtype(np.float64)),
+             ((n_rows, len(self.booleans)), plant.bool_dtype)],
+            f"the result table ({n_rows} rows x {len(self.columns)} columns)")
+        self.data[...] = np.nan
+        self.bools[...] = 0
         self.row = 0  # rows committed
+
+    @staticmethod
+    def layout(fmu: LoadedFmu, diagnostics: Sequence[tuple[str, Sequence[str]]]) -> list[str]:
+        """The columns of a table of this plant and the controllers' diagnostics (FMU file
+        stem, names; in the order the phases use them)."""
+        diag: list[str] = []
+        for stem, names in diagnostics:
+            diag += [f"{stem}.{n}" for n in names if f"{stem}.{n}" not in diag]
+        return ["time", "phase", "grasp", *fmu.names("output"), *fmu.names("output", "Boolean"),
+                *fmu.names("input"), *diag]
+
+    @classmethod
+    def nbytes(cls, fmu: LoadedFmu, diagnostics: Sequence[tuple[str, Sequence[str]]],
+               n_rows: int) -> int:
+        """The bytes of a table of ``n_rows`` (8 per number, at most 4 per Boolean)."""
+        return n_rows * (8 * len(cls.layout(fmu, diagnostics))
+                         + 4 * len(fmu.names("output", "Boolean")))
 
     def diagnostic_columns(self, stem: str, names: list[str]) -> np.ndarray:
         """Column numbers of a controller's diagnostics (for :meth:`sample`)."""
@@ -576,9 +611,9 @@ class Recorder:
         self.commit()
 
     def table(self) -> pd.DataFrame:
-        """The committed rows."""
+        """The committed rows: a frame over the table's array, not a copy of it."""
         self.data[:self.row, self._out_end:self._tau0] = self.bools[:self.row]
-        return pd.DataFrame(self.data[:self.row], columns=self.columns)
+        return pd.DataFrame(self.data[:self.row], columns=self.columns, copy=False)
 
     # ---- the rows' memory, for gets straight into the table -----------------------------------
     def address(self, row: int, column: int) -> int:
@@ -708,15 +743,18 @@ class _Simulation:
 
     def __init__(self, scenario: ParameterSource, run_name: str, plant_f: LoadedFmu,
                  plans: list[_PhasePlan], progress: bool, start_time: float = 0.0, *,
-                 coupling: str = DEFAULT_COUPLING) -> None:
+                 coupling: str = DEFAULT_COUPLING, storage: TableStorage | None = None) -> None:
         self.scenario = scenario
         self.name = run_name
         self.plans = plans
         self.coupling = coupling
         self.h = scenario.period
         self.plant = FmuInstance(plant_f, "plant")
-        self.rec = Recorder(self.plant, [(p.path.stem, p.diagnostics) for p in plans],
-                            sum(p.steps for p in plans) + 1)
+        try:
+            self.rec = Recorder(self.plant, _diagnostics(plans), _table_rows(plans), storage)
+        except BaseException:
+            self.plant.close(terminate=False)
+            raise
         self.pout = self.plant.real_vector(self.rec.outputs)
         self.ptau = self.plant.real_vector(self.rec.torques)
         self.tau_held = np.zeros(len(self.rec.torques))  # jacobi: what the plant holds
@@ -740,7 +778,8 @@ class _Simulation:
         failed = False
         result.meta = {"period": self.h, "scenario": str(self.scenario.path),
                        "controllers": [str(p.path) for p in self.plans],
-                       "coupling": self.coupling}
+                       "coupling": self.coupling, "limits": limits.of_plant(plant.fmu),
+                       "table_on_disk": rec.on_disk}
         try:
             plant_parameters = self.scenario.plant_parameters()
             self.grasp = 1.0 if plant_parameters.get("grasp") else 0.0  # the command in force

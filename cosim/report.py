@@ -168,7 +168,8 @@ def paper_report(results: dict[str, RunResult], summary: pd.DataFrame) -> str:
         to_markdown(summary, ["run", "phase", "t_end_s", "peak_tau_norm_Nm", "rms_tau_norm_Nm",
                               "E_abs_J", "work_J", "tau_sq_int_N2m2s", "max_hand1_pos_err_m",
                               "max_hand2_pos_err_m", "max_e_err_m", "max_base_att_err_deg",
-                              "base_displacement_m", "max_P_norm_kgm_s", "wall_time_s"]),
+                              "base_displacement_m", "max_P_norm_kgm_s", "max_effort_ratio",
+                              "max_velocity_ratio", "wall_time_s"]),
         "Figures: `fig2_individual.png`, `fig3a_phase1.png`, `fig3b_phase2.png`, "
         "`fig4_torque.png`, `energy.png`.",
         "",

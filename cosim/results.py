@@ -25,7 +25,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, TextIO
@@ -92,25 +92,44 @@ def _numeric(df: pd.DataFrame, float_format: str) -> np.ndarray | None:
     return df.to_numpy(float)
 
 
-def write_csv(df: pd.DataFrame, f: IO[str], *, float_format: str = "%.17g") -> None:
-    """``df.to_csv(f, index=False, float_format=float_format, na_rep="nan")``, the same text;
-    a numeric table is formatted row by row with one format string (several times faster)."""
+def _write_frame(df: pd.DataFrame, f: IO[str], float_format: str, header: bool) -> None:
     values = _numeric(df, float_format)
     if values is None:
-        df.to_csv(f, index=False, float_format=float_format, na_rep="nan")
+        df.to_csv(f, index=False, header=header, float_format=float_format, na_rep="nan")
         return
-    header = io.StringIO()
-    csv.writer(header, lineterminator="\n").writerow([str(c) for c in df.columns])
-    f.write(header.getvalue())
+    if header:
+        text = io.StringIO()
+        csv.writer(text, lineterminator="\n").writerow([str(c) for c in df.columns])
+        f.write(text.getvalue())
     row = ",".join([float_format] * values.shape[1]) + "\n"
     for chunk in range(0, len(values), 4096):  # keep the text of one chunk in memory at a time
         f.write("".join([row % tuple(r) for r in values[chunk:chunk + 4096].tolist()]))
 
 
+def write_csv(df: pd.DataFrame, f: IO[str], *, float_format: str = "%.17g") -> None:
+    """``df.to_csv(f, index=False, float_format=float_format, na_rep="nan")``, the same text;
+    a numeric table is formatted row by row with one format string (several times faster)."""
+    write_csv_chunks([df], f, float_format=float_format)
+
+
+def write_csv_chunks(chunks: Iterable[pd.DataFrame], f: IO[str], *,
+                     float_format: str = "%.17g") -> None:
+    """:func:`write_csv` of the chunks one after the other (the same text as of the table they
+    make up), one chunk in memory at a time; the header is the first chunk's."""
+    for k, df in enumerate(chunks):
+        _write_frame(df, f, float_format, header=k == 0)
+
+
 def write_csv_atomic(df: pd.DataFrame, path: str | Path, *, float_format: str = "%.17g") -> None:
     """Write df to path so that readers never see a half-written file."""
+    write_csv_chunks_atomic([df], path, float_format=float_format)
+
+
+def write_csv_chunks_atomic(chunks: Iterable[pd.DataFrame], path: str | Path, *,
+                            float_format: str = "%.17g") -> None:
+    """:func:`write_csv_chunks` to path so that readers never see a half-written file."""
     with _atomic_file(Path(path), newline="") as f:
-        write_csv(df, f, float_format=float_format)
+        write_csv_chunks(chunks, f, float_format=float_format)
 
 
 def write_text_atomic(text: str, path: Path) -> None:

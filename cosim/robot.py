@@ -91,3 +91,15 @@ def read_urdf(path: str | Path) -> RobotGeometry:
     if len(bases) != 1:
         raise ValueError(f"{path}: expected one root link, found {bases}")
     return RobotGeometry(root.get("name", ""), bases[0], _box_size(links[bases[0]]), parents)
+
+
+def joint_limits(path: str | Path) -> dict[str, tuple[float, float]]:
+    """Joint name -> (effort, velocity) of every joint with a ``<limit>``, as the URDF gives
+    them (0 where it gives none: no limit, as the C core reads them)."""
+    out: dict[str, tuple[float, float]] = {}
+    for j in ET.parse(path).getroot().findall("joint"):
+        limit = j.find("limit")
+        if limit is not None:
+            out[j.get("name", "")] = (float(limit.get("effort", "0")),
+                                      float(limit.get("velocity", "0")))
+    return out

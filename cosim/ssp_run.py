@@ -11,10 +11,17 @@ connection check, :func:`cosim.master.check_connection`, applies as well). Param
 as the parameter sets give them, before initialisation, in their order. The step is this
 package's annotation of the ``DefaultExperiment`` (or ``--step``), the run goes from its
 ``startTime`` (default 0) to its ``stopTime``.
+
+The checks of a scenario's run apply before anything runs (:mod:`cosim.checks`): the step
+divides the duration, the controller carries the plant's robot model (unless its parameters
+give one, ``model.urdf``), a dry pass initialises the plant and the controller with the
+archive's parameter values, and the plant's grasp points and the controller's goals lie within
+the arms' reach; ``cosim run FILE.ssp`` checks the results folder and its free space too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -24,12 +31,23 @@ from collections.abc import Container, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from cosim import checks
 from cosim.fmu import LoadedFmu
-from cosim.master import RunError, RunResult, _FmuCache, _plan_phases, _Simulation, _unit
+from cosim.master import (
+    Recorder,
+    RunError,
+    RunResult,
+    _FmuCache,
+    _plan_phases,
+    _Simulation,
+    _unit,
+    controller_start_parameters,
+)
 from cosim.scenario import Phase
 from cosim.ssd import SSD_FILE, Component, Connection, Connector, SspError, System, Value
 from cosim.ssd_read import read_system
 from cosim.ssp import CONTROLLER, PLANT
+from cosim.tables import TableStorage
 
 _FILE_NAME = re.compile(r"[\w.+-]+")
 
@@ -90,6 +108,31 @@ class SspRun:
                                       parameter_values(comps[PLANT], fmus[PLANT]),
                                       parameter_values(comps[CONTROLLER], fmus[CONTROLLER]))
         self._controller_label = f"{self.path}/{comps[CONTROLLER].source}"
+        self._check()
+
+    def _check(self) -> None:
+        """The checks of a scenario's run (module doc), on the phase as the archive sets it."""
+        plant, plan = self._plant, dataclasses.replace(self._plan,
+                                                       parameters=dict(self._source.controller))
+        checks.check_robot_models(plant, [plan])
+        y, index = checks.dry_start(
+            plant, self._source.plant_parameters(), [plan],
+            lambda p, y, i: controller_start_parameters(self._source, self._plan, y, i))
+        packed = plant.unzip_dir / checks.ROBOT_URDF
+        if packed.is_file():
+            checks.check_reach(packed, [plan], y, index, {plan.index: self._source.controller})
+
+    @property
+    def table_shape(self) -> tuple[int, int]:
+        """(rows, columns) of the result table at the most."""
+        diagnostics = [(self._plan.path.stem, self._plan.diagnostics)]
+        return self._plan.steps + 1, len(Recorder.layout(self._plant, diagnostics))
+
+    @property
+    def table_bytes(self) -> int:
+        """The bytes of the result table at the most."""
+        return Recorder.nbytes(self._plant, [(self._plan.path.stem, self._plan.diagnostics)],
+                               self._plan.steps + 1)
 
     def _load(self, name: str, comp: Component, file: Path) -> LoadedFmu:
         try:
@@ -102,11 +145,12 @@ class SspRun:
         """The result's name: the SSD's, or the file's stem if that is no file name."""
         return self.system.name if _FILE_NAME.fullmatch(self.system.name) else self.path.stem
 
-    def run(self, progress: bool = True) -> RunResult:
+    def run(self, progress: bool = True, storage: TableStorage | None = None) -> RunResult:
         """Run the system; the result as a scenario run's (controller: ``FILE.ssp/resources/
-        x.fmu``)."""
+        x.fmu``). ``storage``: where its table goes (default: by the memory limit, in the
+        temporary folder)."""
         sim = _Simulation(self._source, self.name, self._plant, [self._plan], progress,
-                          start_time=self.start_time)
+                          start_time=self.start_time, storage=storage)
         try:
             result = sim.run()
         except RunError as e:

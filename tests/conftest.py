@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
 import pytest
 
+from cosim import tables
 from cosim.paths import SCENARIOS, fmu_dir
 
 PAPER = SCENARIOS / "paper_scenario.toml"
@@ -78,3 +81,15 @@ def short_coordinated_run(name: str, reach: float, phase2: float) -> str:
          "parameters": {"phase": 2}},
         description="a shortened coordinated run: eq. (25) reach, grasp, phase II")
 
+
+
+def counting(made: list[tuple[int, int]]) -> Callable[..., np.ndarray]:
+    """cosim.tables.file_array (a table kept on disk), noting the shape of each array it makes:
+    ``monkeypatch.setattr(tables, "file_array", counting(made))``."""
+    real = tables.file_array
+
+    def make(folder: Path, shape: tuple[int, int], dtype: np.dtype, what: str) -> np.ndarray:
+        made.append(shape)
+        return real(folder, shape, dtype, what)
+
+    return make

@@ -16,7 +16,7 @@ from fmpy.util import read_csv
 
 from cosim import validation
 from cosim.paths import fmu_dir
-from cosim.results import write_csv, write_csv_atomic
+from cosim.results import write_csv, write_csv_atomic, write_csv_chunks
 
 
 def _table(rng: np.random.Generator, n: int = 300) -> pd.DataFrame:
@@ -48,6 +48,18 @@ def test_the_fast_writer_writes_what_pandas_writes(float_format: str) -> None:
     df = _table(np.random.default_rng(7))
     assert _fast(df, float_format) == _pandas(df, float_format)
     assert _fast(df.iloc[:0], float_format) == _pandas(df.iloc[:0], float_format)
+
+
+@pytest.mark.parametrize("size", [1, 7, 100, 1000])
+def test_a_table_written_in_chunks_is_the_same_text(size: int) -> None:
+    """Chunk by chunk (how a run's table is written), the text of the whole table: one header,
+    then the rows, whichever writer (fast or pandas) a chunk takes."""
+    df = _table(np.random.default_rng(9))
+    df.loc[df.index[250:], "phase"] = 10**13  # the last chunks go through pandas
+    f = io.StringIO()
+    write_csv_chunks((df.iloc[a:a + size] for a in range(0, len(df), size)), f,
+                     float_format="%.12g")
+    assert f.getvalue() == _pandas(df, "%.12g")
 
 
 def test_tables_it_does_not_format_go_through_pandas() -> None:

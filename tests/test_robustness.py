@@ -20,9 +20,9 @@ from typing import Any
 
 import pandas as pd
 import pytest
-from conftest import PAPER, ScenarioWriter
+from conftest import PAPER, ScenarioWriter, counting
 
-from cosim import jobs
+from cosim import checks, jobs, tables
 from cosim.cli import main
 from cosim.jobs import write_run
 from cosim.master import RunResult
@@ -279,10 +279,23 @@ def test_a_text_file_renamed_fmu_is_one_line(earlier: Path, tmp_path: Path) -> N
         one_error(cosim("--out", earlier, *SHORT, option, text), 2, f"{text} is not an FMU")
 
 
-def test_a_period_of_1e_7_s_is_refused_before_allocating(earlier: Path) -> None:
-    """9 s at 1e-7 s: 9e7 rows of 213 numbers, refused with the numbers."""
-    p = cosim("--out", earlier, "--no-progress", "--no-validate", "--set", "control.period=1e-7")
-    one_error(p, 2, "the result tables need about", "90000001 rows x ", "GiB of memory available")
+def test_a_period_of_1e_7_s_is_refused_before_allocating(
+        earlier: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """9 s and 21 s at 1e-7 s: 3e8 rows of 218 numbers, 524 GB, more than the memory limit, so
+    the tables would go to disk: refused with the numbers where the disk has 60 GB free (in
+    process, the free space stubbed: the test does not depend on this machine's disk)."""
+    before = snapshot(earlier)
+    monkeypatch.setattr(checks, "free_bytes", lambda folder: 60 * 10**9)
+    monkeypatch.setenv(tables.LIMIT_VARIABLE, "1GB")
+    assert main(["run", "--out", str(earlier), "--no-progress", "--no-validate", "--no-viewer",
+                 "--set", "control.period=1e-7"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("cosim: error:")]
+    assert len(err) == 1
+    assert f"results folder {earlier}: the invocation needs about 524 GB" in err[0]
+    assert "result tables beyond the memory limit (COSIM_TABLE_MEMORY_LIMIT) 524 GB" in err[0]
+    assert "which has 60 GB (60000000000 bytes) free" in err[0]
+    assert snapshot(earlier) == before
 
 
 # ---- item 6: a target out of reach, a plant of another robot ----------------------------------
@@ -317,3 +330,112 @@ def test_a_plant_of_another_robot_with_the_default_controllers_is_refused(
     p = cosim("--out", earlier, *FAST, "--scenario", scn, "--plant", plant)
     one_error(p, 2, "phase 1 (individual): rac_controller.fmu carries another robot model",
               "other_robot.fmu", "--param model.urdf=FILE")
+
+
+# ---- item 3 for an SSP: cosim run FILE.ssp is checked as cosim run SCENARIO is ---------------
+
+def _edited(ssp: Path, out: Path, member: str, old: str, new: str) -> Path:
+    """A copy of an SSP archive with one text replaced in one of its files."""
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == member:
+                text = data.decode()
+                assert old in text, (member, old)
+                data = text.replace(old, new, 1).encode()
+            zout.writestr(item, data)
+    return out
+
+
+def _ssv_value(name: str, value: str) -> str:
+    return f'<ssv:Parameter name="{name}">\n      <ssv:Real value="{value}"'
+
+
+@pytest.fixture(scope="module")
+def short_ssp(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The individual run (50 ms) as an SSP archive."""
+    ssp = tmp_path_factory.mktemp("ssp") / "individual.ssp"
+    p = subprocess.run([sys.executable, "-m", "cosim", "export-ssp", "individual", "--out",
+                        str(ssp), "--set", "path.individual_duration=0.05"],
+                       capture_output=True, text=True, timeout=300, env=_env())
+    assert p.returncode == 0, p.stderr
+    return ssp
+
+
+@pytest.fixture(scope="module")
+def ssp_earlier(short_ssp: Path) -> Path:
+    """A folder with a complete run of the SSP."""
+    out = short_ssp.parent / "results"
+    p = cosim(short_ssp, "--out", out, "--no-progress", "--no-validate")
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+@pytest.mark.parametrize(("member", "name", "value", "phrase"), [
+    ("resources/controller.ssv", "kp", "-1",
+     "phase 1 (individual): rac_controller.fmu rejects its parameters: kp (-1)"),
+    ("resources/controller.ssv", "goal1.r[1]", "2.85",
+     "the goal of hand 1 (goal1.r) at (2.85, 0.2, 0) m is 2.351 m from arm1_joint1, beyond the "
+     "reach of hand 1 (arm1_hand): 1.75 m"),
+    ("resources/plant.ssv", "grasp2.r_start[1]", "2.85",
+     "grasp point 2 at (2.85, -0.2, 0) m is 2.351 m from arm2_joint1, beyond the reach of "
+     "hand 2 (arm2_hand): 1.75 m"),
+])
+def test_an_ssp_with_a_bad_value_is_refused_before_it_runs(
+        short_ssp: Path, ssp_earlier: Path, tmp_path: Path, member: str, name: str, value: str,
+        phrase: str) -> None:
+    """The dry pass initialises the archive's plant and controller with its values, the reach
+    check takes its grasp points and goals: one line, nothing run, the folder as it was."""
+    old = _ssv_value(name, "100.0" if name == "kp" else "1.75")
+    bad = _edited(short_ssp, tmp_path / "bad.ssp", member, old, _ssv_value(name, value))
+    before = snapshot(ssp_earlier)
+    p = cosim(bad, "--out", ssp_earlier, "--no-progress", "--no-validate")
+    one_error(p, 2, phrase)
+    assert "steps" not in p.stdout and snapshot(ssp_earlier) == before
+
+
+@pytest.mark.parametrize(("args", "phrase"), [
+    (["--step", "0.0007"], "phase 1 (individual): the period 0.0007 s does not divide the "
+                           "duration 0.05 s (71.4286 periods)"),
+    (["--output-interval", "0.0015"], "--output-interval 0.0015 s must be a positive multiple "
+                                      "of the period 0.001 s"),
+])
+def test_an_ssp_run_checks_its_timing(short_ssp: Path, ssp_earlier: Path, args: list[str],
+                                      phrase: str) -> None:
+    before = snapshot(ssp_earlier)
+    one_error(cosim(short_ssp, "--out", ssp_earlier, "--no-progress", *args), 2, phrase)
+    assert snapshot(ssp_earlier) == before
+
+
+def test_an_ssp_run_checks_its_results_folder_and_its_space(
+        short_ssp: Path, ssp_earlier: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """A folder under a file is refused first; a file system without room for the results (a
+    step of 1e-8 s keeps 5e6 rows of 218 numbers, 8.7 GB, on disk; stubbed: 1 GB free) next."""
+    f = tmp_path / "f"
+    f.write_text("x\n")
+    one_error(cosim(short_ssp, "--out", f / "sub", "--no-progress"), 2,
+              f"results folder {f / 'sub'} is under {f}, which is a file")
+    before = snapshot(ssp_earlier)
+    monkeypatch.setattr(checks, "free_bytes", lambda folder: 10**9)
+    monkeypatch.setenv(tables.LIMIT_VARIABLE, "100MB")
+    assert main(["run", str(short_ssp), "--out", str(ssp_earlier), "--step", "1e-8",
+                 "--no-progress", "--no-validate"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("cosim: error:")]
+    assert len(err) == 1 and f"results folder {ssp_earlier}: the invocation needs about" in err[0]
+    assert "result tables beyond the memory limit" in err[0] and "1 GB (1000000000 bytes) free" \
+        in err[0]
+    assert snapshot(ssp_earlier) == before
+
+
+def test_an_ssp_runs_table_beyond_the_memory_limit_goes_to_disk(
+        short_ssp: Path, ssp_earlier: Path, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same CSV, byte for byte, from a table on disk."""
+    monkeypatch.setenv(tables.LIMIT_VARIABLE, "1kB")
+    made: list[tuple[int, int]] = []
+    monkeypatch.setattr(tables, "file_array", counting(made))
+    out = tmp_path / "results"
+    assert main(["run", str(short_ssp), "--out", str(out), "--no-progress", "--no-validate"]) == 0
+    assert len(made) == 2
+    assert (out / "individual.csv").read_bytes() == (ssp_earlier / "individual.csv").read_bytes()

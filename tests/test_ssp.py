@@ -65,8 +65,10 @@ def _ssv(ssp: Path, member: str) -> list[tuple[str, str, str]]:
             for p in root.findall("ssv:Parameters/ssv:Parameter", NS)]
 
 
-def _as_float(rows: list[tuple[str, str, str]]) -> dict[str, float]:
-    return {n: float(v) for n, t, v in rows if t in ("Real", "Integer")}
+def _as_float(rows: list[tuple[str, str, str]]) -> dict[str, float | bool]:
+    """The numbers as floats and the switches as bools (strings left out)."""
+    return {n: float(v) if t != "Boolean" else v == "true" for n, t, v in rows
+            if t in ("Real", "Integer", "Boolean")}
 
 
 @pytest.fixture(scope="module")
