@@ -64,9 +64,10 @@ class Background:
     def in_place(self) -> bool:
         return self._pool is None
 
-    def submit(self, task: Callable[[], Any]) -> None:
-        """Queue ``task`` for a worker (in place: run it now)."""
-        if self._pool is None:
+    def submit(self, task: Callable[[], Any], here: bool = False) -> None:
+        """Queue ``task`` for a worker; run it now in this process if the pool is off or
+        ``here`` (e.g. its data are too big to be sent: a table on disk)."""
+        if self._pool is None or here:
             task()
         else:
             self._futures.append(self._pool.submit(task))

@@ -74,7 +74,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from cosim import checks, parameters
+from cosim import checks, limits, parameters
 from cosim.couplings import COUPLINGS, DEFAULT_COUPLING
 from cosim.fmu import (
     BoolVector,
@@ -88,6 +88,7 @@ from cosim.fmu import (
 )
 from cosim.paths import fmu_dir
 from cosim.scenario import Phase, Scenario
+from cosim.tables import TableStorage
 from cosim.validation import validate_fmu
 
 log = logging.getLogger(__name__)
@@ -421,11 +422,17 @@ class PlannedRun:
     plant: LoadedFmu
     plans: list[PhasePlan]
     coupling: str = DEFAULT_COUPLING
+    storage: TableStorage = field(default_factory=TableStorage)  # where its table goes
 
     @property
     def table_shape(self) -> tuple[int, int]:
         """(rows, columns) of the result table at the most."""
-        return checks.table_shape(self.plant, self.plans)
+        return _table_rows(self.plans), len(Recorder.layout(self.plant, _diagnostics(self.plans)))
+
+    @property
+    def table_bytes(self) -> int:
+        """The bytes of the result table at the most."""
+        return Recorder.nbytes(self.plant, _diagnostics(self.plans), _table_rows(self.plans))
 
     def fmus(self) -> list[LoadedFmu]:
         """The FMUs it uses, the plant first, each once."""
@@ -437,17 +444,28 @@ class PlannedRun:
 
     def run(self, progress: bool = True) -> RunResult:
         return simulate(self.scenario, self.name, self.plant, self.plans, progress=progress,
-                        coupling=self.coupling)
+                        coupling=self.coupling, storage=self.storage)
+
+
+def _diagnostics(plans: Sequence[PhasePlan]) -> list[tuple[str, list[str]]]:
+    """(FMU file stem, diagnostics) of each phase's controller, for the Recorder."""
+    return [(p.path.stem, p.diagnostics) for p in plans]
+
+
+def _table_rows(plans: Sequence[PhasePlan]) -> int:
+    """The rows of a run's table at the most: one per step and the final state."""
+    return sum(p.steps for p in plans) + 1
 
 
 def simulate(source: ParameterSource, run_name: str, plant: LoadedFmu, plans: list[PhasePlan],
              *, progress: bool = True, start_time: float = 0.0,
-             coupling: str = DEFAULT_COUPLING) -> RunResult:
+             coupling: str = DEFAULT_COUPLING, storage: TableStorage | None = None) -> RunResult:
     """Run planned phases (:func:`plan_phases`) from ``start_time``: a new plant instance through
-    every phase, a new controller instance per phase, parameters from ``source``. Raises
+    every phase, a new controller instance per phase, parameters from ``source``; ``storage``:
+    where the table goes (default: by the memory limit, :mod:`cosim.tables`). Raises
     :class:`RunError` (its ``result`` holds the rows computed) if a step or a call fails."""
     return _Simulation(source, run_name, plant, plans, progress, start_time,
-                       coupling=coupling).run()
+                       coupling=coupling, storage=storage).run()
 
 
 def plan(scenario: Scenario, run_name: str, cache: FmuCache, *,
@@ -456,10 +474,11 @@ def plan(scenario: Scenario, run_name: str, cache: FmuCache, *,
          phase_parameters: dict[int, dict[str, Any]] | None = None,
          coupling: str = DEFAULT_COUPLING) -> PlannedRun:
     """Plan one of the scenario's runs and check everything before it runs (arguments as for
-    :func:`run`): the phases named exist, the FMUs connect, the robot models agree, the table
-    fits in memory, the FMUs accept their parameters (the dry pass) and the grasp points are
-    within reach. The FMUs come from ``cache``, which the caller keeps (and cleans up) for as
-    long as the planned run is used."""
+    :func:`run`): the phases named exist, the FMUs connect, the robot models agree, the FMUs
+    accept their parameters (the dry pass) and the grasp points are within reach (whether the
+    results fit on disk is the invocation's check, :func:`cosim.checks.check_space`). The FMUs
+    come from ``cache``, which the caller keeps (and cleans up) for as long as the planned run
+    is used."""
     if run_name not in scenario.runs:
         raise KeyError(f"unknown run '{run_name}'; the scenario has {sorted(scenario.runs)}")
     if coupling not in COUPLINGS:
@@ -514,7 +533,6 @@ def _plan_run(scenario: Scenario, run_name: str, cache: FmuCache, plant_fmu: str
     _check_robot(plant_f, scenario)
     plans = plan_phases(phases, plant_f, cache, scenario.period, controllers, phase_parameters)
     checks.check_robot_models(plant_f, plans)
-    checks.check_memory({run_name: checks.table_shape(plant_f, plans)})
     y, index = checks.dry_start(plant_f, scenario.plant_parameters(), plans,
                                 lambda p, y, i: controller_start_parameters(scenario, p, y, i))
     packed = plant_f.unzip_dir / checks.ROBOT_URDF
@@ -566,8 +584,10 @@ def _check_robot(plant: LoadedFmu, scenario: Scenario) -> None:
 
 
 class Recorder:
-    """The result table: its column layout and the writes of its rows (one array, allocated
-    for the whole run, which the FMUs' gets write straight into).
+    """The result table: its column layout (:meth:`layout`, the one owner of it) and the writes
+    of its rows (one array, allocated for the whole run, which the FMUs' gets write straight
+    into: in memory, or mapped from a file when it exceeds the memory limit, see
+    :mod:`cosim.tables`).
 
     Columns: time, phase, grasp command, the plant's Real outputs, its Boolean outputs, the
     torques, then each controller's diagnostics as ``<FMU file stem>.<name>`` (one column per
@@ -578,8 +598,8 @@ class Recorder:
     the FMI Boolean type of their own, converted to the result table's floats in :meth:`table`;
     phase and grasp are filled for a phase's rows at once (:meth:`fill`)."""
 
-    def __init__(self, plant: FmuInstance, diagnostics: list[tuple[str, list[str]]],
-                 n_rows: int) -> None:
+    def __init__(self, plant: FmuInstance, diagnostics: Sequence[tuple[str, Sequence[str]]],
+                 n_rows: int, storage: TableStorage | None = None) -> None:
         fmu = plant.fmu
         self.plant = plant
         self.outputs = fmu.names("output")
@@ -590,22 +610,38 @@ class Recorder:
         self.feedthrough = [u.variable.name for u in fmu.model_description.outputs
                             if u.variable.type == "Real" and u.dependencies is not None
                             and any(d.name in torque_set for d in u.dependencies)]
-        self._diag_cols: list[str] = []
-        for stem, names in diagnostics:
-            for n in names:
-                if f"{stem}.{n}" not in self._diag_cols:
-                    self._diag_cols.append(f"{stem}.{n}")
+        self.columns = self.layout(fmu, diagnostics)
         self._out_end = 3 + len(self.outputs)
         self._tau0 = self._out_end + len(self.booleans)
         self._diag0 = self._tau0 + len(self.torques)
+        self._diag_cols = self.columns[self._diag0:]
         self._ft_cols = np.array([3 + self.index[n] for n in self.feedthrough], dtype=np.intp)
         self._pft = plant.real_vector(self.feedthrough)
         self._pbool = plant.bool_vector(self.booleans)
-        self.columns = ["time", "phase", "grasp", *self.outputs, *self.booleans, *self.torques,
-                        *self._diag_cols]
-        self.data = np.full((n_rows, len(self.columns)), np.nan)
-        self.bools = np.zeros((n_rows, len(self.booleans)), dtype=plant.bool_dtype)
+        self.on_disk, (self.data, self.bools) = (storage or TableStorage()).arrays(
+            [((n_rows, len(self.columns)), np.dtype(np.float64)),
+             ((n_rows, len(self.booleans)), plant.bool_dtype)],
+            f"the result table ({n_rows} rows x {len(self.columns)} columns)")
+        self.data[...] = np.nan
+        self.bools[...] = 0
         self.row = 0  # rows committed
+
+    @staticmethod
+    def layout(fmu: LoadedFmu, diagnostics: Sequence[tuple[str, Sequence[str]]]) -> list[str]:
+        """The columns of a table of this plant and the controllers' diagnostics (FMU file
+        stem, names; in the order the phases use them)."""
+        diag: list[str] = []
+        for stem, names in diagnostics:
+            diag += [f"{stem}.{n}" for n in names if f"{stem}.{n}" not in diag]
+        return ["time", "phase", "grasp", *fmu.names("output"), *fmu.names("output", "Boolean"),
+                *fmu.names("input"), *diag]
+
+    @classmethod
+    def nbytes(cls, fmu: LoadedFmu, diagnostics: Sequence[tuple[str, Sequence[str]]],
+               n_rows: int) -> int:
+        """The bytes of a table of ``n_rows`` (8 per number, at most 4 per Boolean)."""
+        return n_rows * (8 * len(cls.layout(fmu, diagnostics))
+                         + 4 * len(fmu.names("output", "Boolean")))
 
     def diagnostic_columns(self, stem: str, names: list[str]) -> np.ndarray:
         """Column numbers of a controller's diagnostics (for :meth:`sample`)."""
@@ -646,9 +682,9 @@ class Recorder:
         self.commit()
 
     def table(self) -> pd.DataFrame:
-        """The committed rows."""
+        """The committed rows: a frame over the table's array, not a copy of it."""
         self.data[:self.row, self._out_end:self._tau0] = self.bools[:self.row]
-        return pd.DataFrame(self.data[:self.row], columns=self.columns)
+        return pd.DataFrame(self.data[:self.row], columns=self.columns, copy=False)
 
     # ---- the rows' memory, for gets straight into the table -----------------------------------
     def address(self, row: int, column: int) -> int:
@@ -778,15 +814,18 @@ class _Simulation:
 
     def __init__(self, scenario: ParameterSource, run_name: str, plant_f: LoadedFmu,
                  plans: list[PhasePlan], progress: bool, start_time: float = 0.0, *,
-                 coupling: str = DEFAULT_COUPLING) -> None:
+                 coupling: str = DEFAULT_COUPLING, storage: TableStorage | None = None) -> None:
         self.scenario = scenario
         self.name = run_name
         self.plans = plans
         self.coupling = coupling
         self.h = scenario.period
         self.plant = FmuInstance(plant_f, "plant")
-        self.rec = Recorder(self.plant, [(p.path.stem, p.diagnostics) for p in plans],
-                            sum(p.steps for p in plans) + 1)
+        try:
+            self.rec = Recorder(self.plant, _diagnostics(plans), _table_rows(plans), storage)
+        except BaseException:
+            self.plant.close(terminate=False)
+            raise
         self.pout = self.plant.real_vector(self.rec.outputs)
         self.ptau = self.plant.real_vector(self.rec.torques)
         self.tau_held = np.zeros(len(self.rec.torques))  # jacobi: what the plant holds
@@ -810,7 +849,8 @@ class _Simulation:
         failed = False
         result.meta = {"period": self.h, "scenario": str(self.scenario.path),
                        "controllers": [str(p.path) for p in self.plans],
-                       "coupling": self.coupling}
+                       "coupling": self.coupling, "limits": limits.of_plant(plant.fmu),
+                       "table_on_disk": rec.on_disk}
         try:
             plant_parameters = self.scenario.plant_parameters()
             self.grasp = 1.0 if plant_parameters.get("grasp") else 0.0  # the command in force
