@@ -38,7 +38,7 @@ def test_paper_scenario_numbers_reach_the_plant_parameters_exactly() -> None:
         (("mass = 20.0", "mass = 'heavy'"), "target.mass must be a number"),
         (("size = [0.3, 0.6, 0.4]", "size = [0.3, 0.6]"), "target.size must be a list of 3"),
         (('robot = "dual_arm_space_robot.urdf"', 'robot = "missing.urdf"'), "does not exist"),
-        (("saturate = false", "saturate = 1"), "control.saturate must be true or false"),
+        (("kd = 20.0", "kd = 20.0\nsaturate = 1"), "control.saturate must be true or false"),
     ],
 )
 def test_bad_scenarios_are_rejected_with_the_key_named(write_scenario: ScenarioWriter,
@@ -98,9 +98,8 @@ def test_the_optional_saturate_key(write_scenario: ScenarioWriter) -> None:
     """control.saturate may be left out (false: the plant applies every torque as given), and
     set by an override even then; it reaches the plant as the Boolean actuator.saturate."""
     text = PAPER.read_text()
-    assert "\nsaturate = false\n" in text
-    without = write_scenario(text.replace("\nsaturate = false\n", "\n"))
-    assert "saturate" not in tomllib.loads(without.read_text())["control"]
+    assert "saturate" not in tomllib.loads(text)["control"]  # the paper's file leaves it out
+    without = write_scenario(text)
     assert sc.load(without).plant_parameters()["actuator.saturate"] is False
     on = sc.load(without, ["control.saturate=true"])
     assert on.get("control.saturate") is True
