@@ -80,6 +80,8 @@ class LoadedFmu:
     model_description: ModelDescription
     unzip_dir: Path
     variables: dict[str, ScalarVariable]
+    #: facts derived from the unzipped files, computed once per load (e.g. the joint limits)
+    memo: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def names(self, causality: str, type_: str | None = "Real") -> list[str]:
         """Names of the variables of a causality (and type; None: any), in description order."""

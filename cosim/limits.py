@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from cosim.checks import ROBOT_URDF
 from cosim.columns import describe
@@ -31,7 +30,14 @@ Limits = dict[str, dict[str, tuple[str, float, str]]]
 
 
 def of_plant(fmu: LoadedFmu) -> Limits:
-    """The limits of the robot a plant FMU carries, by kind and column (module doc)."""
+    """The limits of the robot a plant FMU carries, by kind and column (module doc); read once
+    per loaded FMU (do not change the result)."""
+    if "limits" not in fmu.memo:
+        fmu.memo["limits"] = _read(fmu)
+    return fmu.memo["limits"]
+
+
+def _read(fmu: LoadedFmu) -> Limits:
     urdf = fmu.unzip_dir / ROBOT_URDF
     out: Limits = {kind: {} for kind in KINDS}
     if not urdf.is_file():
@@ -61,21 +67,22 @@ class Peak:
     limit: float = math.nan
     unit: str = ""
 
-    def update(self, rows: pd.DataFrame, limits: Mapping[str, tuple[str, float, str]]) -> None:
-        """Take in the rows (a chunk: the first row of the largest ratio is kept, whatever the
-        chunking)."""
-        cols = [c for c in limits if c in rows.columns]
-        if not cols or not len(rows):
+    def update(self, time: np.ndarray, values: np.ndarray, columns: list[str],
+               limits: Mapping[str, tuple[str, float, str]]) -> None:
+        """Take in rows (a chunk: the first row of the largest ratio is kept, whatever the
+        chunking): their times, and ``values[:, j]`` of ``columns[j]``, the columns of
+        ``limits`` the table has."""
+        if not columns or not len(time):
             return
-        values = np.abs(rows[cols].to_numpy())
-        ratios = values / np.array([limits[c][1] for c in cols])
+        values = np.abs(values)
+        ratios = values / np.array([limits[c][1] for c in columns])
         if not np.isfinite(ratios).any():
             return
         i, j = np.unravel_index(int(np.nanargmax(ratios)), ratios.shape)
         if math.isnan(self.ratio) or ratios[i, j] > self.ratio:
-            joint, limit, unit = limits[cols[j]]
-            self.ratio, self.column, self.joint = float(ratios[i, j]), cols[j], joint
-            self.time, self.value = float(rows["time"].iloc[i]), float(values[i, j])
+            joint, limit, unit = limits[columns[j]]
+            self.ratio, self.column, self.joint = float(ratios[i, j]), columns[j], joint
+            self.time, self.value = float(time[i]), float(values[i, j])
             self.limit, self.unit = limit, unit
 
 

@@ -32,27 +32,8 @@ def vec(df: pd.DataFrame, name: str, n: int = 3) -> np.ndarray:
     return df[[f"{name}[{i}]" for i in range(1, n + 1)]].to_numpy()
 
 
-def attitude_error_deg(df: pd.DataFrame, q_ref: np.ndarray) -> np.ndarray:
-    """Rotation angle (deg) between the base orientation and q_ref (w, x, y, z)."""
-    q = vec(df, "base.quat", 4)
-    w0, v0 = q_ref[0], q_ref[1:]
-    # relative rotation q_ref^-1 (x) q; its angle 2 atan2(|vec|, |w|) keeps tiny angles exact
-    w = q[:, 0] * w0 + q[:, 1:] @ v0
-    v = w0 * q[:, 1:] - q[:, :1] * v0 - np.cross(v0, q[:, 1:])
-    return np.degrees(2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w)))
-
-
 _DIAGNOSTICS = {"hand1_pos": "ctrl.err.hand1_pos", "hand2_pos": "ctrl.err.hand2_pos",
                 "e": "ctrl.err.e"}
-
-
-def _nanmax(seg: pd.DataFrame, suffix: str) -> float:
-    """The largest finite value of the columns ending in ``suffix`` (NaN: none)."""
-    cols = [c for c in seg.columns if c.endswith(suffix)]
-    if not cols:
-        return float("nan")
-    v = seg[cols].to_numpy()
-    return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
 
 
 class ExactSum:
@@ -81,6 +62,61 @@ class ExactSum:
         return math.fsum(self.parts) if self.parts else 0.0
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """The positions of the columns the reductions read (found once per table: indexing the
+    columns of a pandas frame by name, chunk by chunk, cost more than the reductions)."""
+
+    time: int
+    tau: list[int]
+    quat: list[int]
+    P: list[int]
+    L: list[int]
+    diagnostics: dict[str, list[int]]   # _DIAGNOSTICS' key -> the columns ending in its name
+    limited: dict[str, tuple[list[str], list[int]]]  # kind -> its limits' columns, positions
+    take: list[int]                     # the table's columns these are positions among
+
+    @classmethod
+    def of(cls, columns: list[str], limits: Limits) -> _Layout:
+        """The positions among the columns the reductions need (``take``, in table order)."""
+        needed = {"time", *(c for c in columns if c.startswith(("tau[", "base.quat[", "P[", "L["))
+                            or c.endswith(tuple(_DIAGNOSTICS.values()))),
+                  *(c for kind in KINDS for c in limits.get(kind, {}))}
+        take = [k for k, c in enumerate(columns) if c in needed]
+        pos = {columns[k]: i for i, k in enumerate(take)}
+
+        def v(name: str, n: int = 3) -> list[int]:
+            return [pos[f"{name}[{i}]"] for i in range(1, n + 1)]
+
+        limited = {}
+        for kind in KINDS:
+            cols = [c for c in limits.get(kind, {}) if c in pos]
+            limited[kind] = (cols, [pos[c] for c in cols])
+        return cls(pos["time"], [k for c, k in pos.items() if c.startswith("tau[")],
+                   v("base.quat", 4), v("P"), v("L"),
+                   {key: [k for c, k in pos.items() if c.endswith(suffix)]
+                    for key, suffix in _DIAGNOSTICS.items()}, limited, take)
+
+
+def _nanmax(block: np.ndarray) -> float:
+    """The largest finite value of the block (NaN: none, or no column)."""
+    return float(np.nanmax(block)) if block.size and np.isfinite(block).any() else math.nan
+
+
+def _attitude_error_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Rotation angle (deg) between the orientations q (rows, w x y z) and q_ref."""
+    w0, v0 = q_ref[0], q_ref[1:]
+    # relative rotation q_ref^-1 (x) q; its angle 2 atan2(|vec|, |w|) keeps tiny angles exact
+    w = q[:, 0] * w0 + q[:, 1:] @ v0
+    v = w0 * q[:, 1:] - q[:, :1] * v0 - np.cross(v0, q[:, 1:])
+    return np.degrees(2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w)))
+
+
+def attitude_error_deg(df: pd.DataFrame, q_ref: np.ndarray) -> np.ndarray:
+    """Rotation angle (deg) between the base orientation and q_ref (w, x, y, z)."""
+    return _attitude_error_deg(vec(df, "base.quat", 4), q_ref)
+
+
 @dataclass
 class _Span:
     """The reductions over a span's rows: the torques of [a, b), the states of [a, b]."""
@@ -93,30 +129,37 @@ class _Span:
     L_peak: float = -math.inf
     peaks: dict[str, Peak] = field(default_factory=lambda: {k: Peak() for k in KINDS})
 
-    def take(self, states: pd.DataFrame, torques: pd.DataFrame, q0: np.ndarray,
+    def take(self, states: np.ndarray, n_torques: int, lay: _Layout, q0: np.ndarray,
              limits: Limits) -> None:
-        if len(torques):
-            tn = torque_norm(torques)
+        """``states``: rows of the table (one float array); the first ``n_torques`` of them
+        also count for the torques."""
+        torques = states[:n_torques]
+        if n_torques:
+            tn = np.linalg.norm(torques[:, lay.tau], axis=1)
             self.tau_peak = float(np.maximum(self.tau_peak, tn.max()))
             self.tau_sq.add(np.square(tn).tolist())
-        for key, suffix in _DIAGNOSTICS.items():
+        for key, cols in lay.diagnostics.items():
             self.diagnostics[key] = float(np.fmax(self.diagnostics.get(key, math.nan),
-                                                  _nanmax(torques, suffix)))
-        self.att_peak = float(np.maximum(self.att_peak, attitude_error_deg(states, q0).max()))
-        self.P_peak = float(np.maximum(self.P_peak, np.linalg.norm(vec(states, "P"),
-                                                                   axis=1).max()))
-        self.L_peak = float(np.maximum(self.L_peak, np.linalg.norm(vec(states, "L"),
-                                                                   axis=1).max()))
-        self.peaks["effort"].update(torques, limits.get("effort", {}))
-        self.peaks["velocity"].update(states, limits.get("velocity", {}))
+                                                  _nanmax(torques[:, cols])))
+        self.att_peak = float(np.maximum(self.att_peak,
+                                         _attitude_error_deg(states[:, lay.quat], q0).max()))
+        self.P_peak = float(np.maximum(self.P_peak,
+                                       np.linalg.norm(states[:, lay.P], axis=1).max()))
+        self.L_peak = float(np.maximum(self.L_peak,
+                                       np.linalg.norm(states[:, lay.L], axis=1).max()))
+        for kind, rows in (("effort", torques), ("velocity", states)):
+            cols, at = lay.limited[kind]
+            self.peaks[kind].update(rows[:, lay.time], rows[:, at], cols, limits.get(kind, {}))
 
 
-def _span(df: pd.DataFrame, a: int, b: int, q0: np.ndarray, limits: Limits) -> _Span:
-    """The reductions over rows a..b, chunk by chunk."""
+def _span(df: pd.DataFrame, a: int, b: int, lay: _Layout, q0: np.ndarray,
+          limits: Limits) -> _Span:
+    """The reductions over rows a..b, chunk by chunk (each chunk the columns they need as one
+    float array)."""
     out = _Span()
     for i, j in row_chunks(a, b + 1):
-        states = df.iloc[i:j]
-        out.take(states, states.iloc[:max(0, min(j, b) - i)], q0, limits)
+        out.take(df.iloc[i:j, lay.take].to_numpy(dtype=float), max(0, min(j, b) - i), lay, q0,
+                 limits)
     return out
 
 
@@ -126,6 +169,7 @@ def summarize(result: RunResult) -> pd.DataFrame:
     df = result.table
     q0 = vec(df.iloc[[0]], "base.quat", 4)[0]
     limits: Limits = result.meta.get("limits", {})
+    lay = _Layout.of(list(df.columns), limits)
     rows = []
     spans = [(p.name, p.controller, p.row_start, p.row_end, p.wall_time, p.fmu_time, p.end_reason)
              for p in result.phases]
@@ -133,7 +177,7 @@ def summarize(result: RunResult) -> pd.DataFrame:
     h = float(result.meta.get("period", np.nan))
     for name, ctrl, a, b, wall, fmu, reason in spans:
         ends = df.iloc[[a, b]]        # states at the phase start and end
-        red = _span(df, a, b, q0, limits)  # torques over [t_a, t_b), states at t_a..t_b
+        red = _span(df, a, b, lay, q0, limits)  # torques over [t_a, t_b), states at t_a..t_b
         rows.append({
             "run": result.name,
             "phase": name,
