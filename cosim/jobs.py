@@ -335,16 +335,37 @@ def _scenario_run_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path
     return out
 
 
+#: Rows a figure or viewer draws at the most from a table on disk (beyond the memory limit):
+#: more are thinned to every n-th row (the phases' first rows and the last kept), so that the
+#: drawing's memory stays bounded too; a table in memory is drawn whole.
+DRAW_ROWS = 200_000
+
+
+def drawable(result: RunResult, max_rows: int = DRAW_ROWS) -> RunResult:
+    """``result`` to draw: as it is, or, for a table on disk of more than ``max_rows`` rows,
+    with every n-th row of it (and each phase's first row and the last row) in memory, its
+    phases' rows renumbered."""
+    n = len(result.table)
+    if not _on_disk(result) or n <= max_rows:
+        return result
+    table = decimate(result, -(-n // max_rows))
+    kept = table.index.to_numpy()
+    phases = [replace(p, row_start=int(np.searchsorted(kept, p.row_start)),
+                      row_end=int(np.searchsorted(kept, p.row_end))) for p in result.phases]
+    meta = {**result.meta, "table_on_disk": False}
+    return replace(result, table=table.reset_index(drop=True), phases=phases, meta=meta)
+
+
 def _run_figures(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
                  out_dir: Path) -> None:
-    write_run_extras(from_result(scenario, result, plant_fmu), out_dir, viewer=False)
+    write_run_extras(from_result(scenario, drawable(result), plant_fmu), out_dir, viewer=False)
 
 
 def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
                 out_dir: Path) -> None:
     from cosim.viewer import viewer_html
 
-    drawn = from_result(scenario, result, plant_fmu)
+    drawn = from_result(scenario, drawable(result), plant_fmu)
     write_text_atomic(viewer_html(drawn), out_dir / f"{drawn.name}.html")
 
 
@@ -359,10 +380,12 @@ def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
     if not {"individual", "coordinated"} <= set(results):
         return
     if part == "snapshots":
-        drawn = {name: from_result(scenario, res, plant_fmu) for name, res in results.items()}
-        paper_snapshots(drawn, results, out_dir)
+        shown = {name: drawable(res) for name, res in results.items()}
+        drawn = {name: from_result(scenario, res, plant_fmu) for name, res in shown.items()}
+        paper_snapshots(drawn, shown, out_dir)
     else:
-        paper_torque_and_energy(results, summary, out_dir)
+        paper_torque_and_energy({name: drawable(res) for name, res in results.items()},
+                                summary, out_dir)
         write_text_atomic(paper_report(results, summary), out_dir / "REPORT.md")
 
 

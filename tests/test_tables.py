@@ -186,3 +186,26 @@ def test_the_estimate_counts_what_a_run_writes(memory_and_disk: dict[str, Path])
         cache.cleanup()
     need = checks.space_needed(shapes, 10, 0, figures=True, viewer=False, paper=True)
     assert written < sum(need.values()) < 3 * written
+
+
+def test_a_table_on_disk_is_drawn_from_every_nth_row() -> None:
+    """A figure or viewer draws at most about jobs.DRAW_ROWS rows of a table on disk: every
+    n-th row, each phase's first row and the last, with the phases' rows renumbered; a table
+    in memory is drawn whole."""
+    from cosim import jobs
+
+    n = 1001
+    table = pd.DataFrame({"time": np.arange(n) * 1e-3, "x": np.arange(n, dtype=float)})
+    phases = [master.PhaseRecord(1, "a", "c.fmu", 0.0, 0.4, 0, 400),
+              master.PhaseRecord(2, "b", "c.fmu", 0.4, 1.0, 400, 1000)]
+    res = master.RunResult("r", table, phases, meta={"table_on_disk": True})
+    shown = jobs.drawable(res, max_rows=100)
+    assert 50 <= len(shown.table) <= 100 + len(phases) + 1 and shown.table.index.equals(
+        pd.RangeIndex(len(shown.table)))
+    for before, after in zip(res.phases, shown.phases, strict=True):
+        assert shown.table["time"].iloc[after.row_start] == before.t_start
+        assert shown.table["x"].iloc[after.row_end] == before.row_end
+    assert shown.table["x"].iloc[-1] == n - 1
+    assert jobs.drawable(res, max_rows=n) is res
+    in_memory = master.RunResult("r", table, phases, meta={"table_on_disk": False})
+    assert jobs.drawable(in_memory, max_rows=100) is in_memory
