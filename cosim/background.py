@@ -8,21 +8,27 @@ can (Linux), else spawned; they run at a lower priority (``nice`` 10: the simula
 core) and ignore SIGINT, which the master handles. A task is a picklable
 function of no arguments (a :func:`functools.partial` of a module-level function); its
 exception reaches :meth:`Background.wait` as it was raised (an ``OSError`` keeps its errno: a
-full disk in a worker reads as one). With ``COSIM_BACKGROUND=0`` every task runs in place at
-:meth:`Background.submit`: the same work in the same order, one process.
+full disk in a worker reads as one). A worker that dies (killed, out of memory) breaks the
+pool: the tasks it had not finished, and every later one, are then done in place. With
+``COSIM_BACKGROUND=0`` every task runs in place at :meth:`Background.submit`: the same work in
+the same order, one process.
 """
 
 from __future__ import annotations
 
 import importlib
+import logging
 import multiprocessing as mp
 import os
 import signal
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 __all__ = ["ENV", "Background"]
+
+log = logging.getLogger(__name__)
 
 #: Set to 0 to do the background work in place (the same results, one process).
 ENV = "COSIM_BACKGROUND"
@@ -49,8 +55,9 @@ class Background:
     block ends, cancelling what has not finished if it ends with an exception."""
 
     def __init__(self, warm: tuple[str, ...] = (), workers: int | None = None) -> None:
-        self._futures: list[Future[Any]] = []
+        self._tasks: list[tuple[Callable[[], Any], Future[Any]]] = []
         self._pool: ProcessPoolExecutor | None = None
+        self._broken: ProcessPoolExecutor | None = None  # a pool that lost a worker
         if os.environ.get(ENV, "1") == "0":
             return
         n = workers or min(2, os.cpu_count() or 1)
@@ -64,26 +71,52 @@ class Background:
     def in_place(self) -> bool:
         return self._pool is None
 
+    @property
+    def lost_worker(self) -> bool:
+        """Whether a worker died (killed, out of memory): the tasks were then done in place."""
+        return self._broken is not None
+
+    def _lose_pool(self) -> None:
+        log.warning("a background worker died; the results are written in this process")
+        self._broken, self._pool = self._pool, None
+
     def submit(self, task: Callable[[], Any], here: bool = False) -> None:
         """Queue ``task`` for a worker; run it now in this process if the pool is off or
         ``here`` (e.g. its data are too big to be sent: a table on disk)."""
-        if self._pool is None or here:
-            task()
-        else:
-            self._futures.append(self._pool.submit(task))
+        if self._pool is not None and not here:
+            try:
+                self._tasks.append((task, self._pool.submit(task)))
+                return
+            except BrokenProcessPool:
+                self._lose_pool()
+        task()
 
     def wait(self) -> None:
-        """Wait for every task; the first that failed raises its exception."""
-        futures, self._futures = self._futures, []
-        for f in futures:
-            f.exception()  # wait for all before raising any
-        for f in futures:
-            f.result()
+        """Wait for every task; the first that failed raises its exception (after all have
+        ended). A task a dead worker did not finish is done again, in this process."""
+        tasks, self._tasks = self._tasks, []
+        failure: BaseException | None = None
+        for task, f in tasks:
+            e = f.exception()
+            if isinstance(e, BrokenProcessPool):
+                if self._pool is not None:
+                    self._lose_pool()
+                try:
+                    task()
+                except Exception as again:  # noqa: BLE001 - raised after the others
+                    e = again
+                else:
+                    e = None
+            failure = failure or e
+        if failure is not None:
+            raise failure
 
     def __enter__(self) -> Background:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        if self._broken is not None:
+            self._broken.shutdown(wait=False, cancel_futures=True)
         if self._pool is None:
             return
         if kind is None:

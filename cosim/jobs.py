@@ -128,14 +128,13 @@ def _not_started(name: str, status: str) -> RunResult:
 def _do_runs(jobs: Mapping[str, Callable[[], RunResult]],
              completed: Callable[[RunResult], None]) -> _Outcome:
     """Do the runs in order until one fails or SIGINT arrives; ``completed`` gets each run that
-    completes as soon as it has."""
+    completes as soon as it has (SIGINT there ends the invocation, the run stays completed;
+    another error of it, e.g. a full disk, is raised)."""
     out = _Outcome(status=dict.fromkeys(jobs, "not run"))
     for name, job in jobs.items():
         computed: RunResult | None = None
         try:
-            out.results[name] = job()
-            out.status[name] = "ok"
-            completed(out.results[name])
+            result = job()
         except RunError as e:
             error, computed, status = e, e.result, e.result.status
         except KeyboardInterrupt:
@@ -147,6 +146,13 @@ def _do_runs(jobs: Mapping[str, Callable[[], RunResult]],
             error = RunError(f"run '{name}' failed before it started: {e}",
                              _not_started(name, status))
         else:
+            out.results[name], out.status[name] = result, "ok"
+            try:
+                completed(result)
+            except KeyboardInterrupt:
+                out.error = RunInterrupted(f"interrupted while run '{name}''s files were "
+                                           "written", _not_started(name, "interrupted"))
+                break
             continue
         out.status[name], out.error, out.failed = status, error, computed
         break
@@ -175,8 +181,30 @@ def _sigint_deferred() -> Iterator[list[int]]:
         signal.signal(signal.SIGINT, previous)
 
 
-Extras = Callable[[dict[str, RunResult], pd.DataFrame, Path], None]
 RunExtras = Callable[[RunResult, Path], None]
+
+
+@dataclass(frozen=True)
+class Extras:
+    """What is written from the completed runs together: ``write(results, summary, folder)``
+    with the results of ``runs`` (all of them if empty), only when every one of those
+    completed."""
+
+    write: Callable[[dict[str, RunResult], pd.DataFrame, Path], None]
+    runs: tuple[str, ...] = ()
+
+
+#: A table goes to the background workers only while its bytes are at most this fraction of the
+#: memory limit (cosim.tables.memory_limit): each task that draws it gets a copy of it (pickled
+#: here, unpickled in a worker), which the limit does not count. A bigger one is written and
+#: drawn in this process.
+SEND_FRACTION = 1 / 16
+
+
+def _here(results: Sequence[RunResult]) -> bool:
+    """Whether the tasks of these results stay in this process (:data:`SEND_FRACTION`)."""
+    sent = sum(int(r.table.memory_usage(index=False).sum()) for r in results)
+    return any(_on_disk(r) for r in results) or sent > SEND_FRACTION * tables.memory_limit()
 
 
 def _submit_completed(background: Background, result: RunResult, folder: Path, every: int,
@@ -184,7 +212,7 @@ def _submit_completed(background: Background, result: RunResult, folder: Path, e
     """A completed run's CSV (decimated here: only those rows go to the worker) and each of
     ``run_extras(result, folder)``, as tasks of their own; a table on disk (beyond the memory
     limit, :mod:`cosim.tables`) is not sent: its tasks run here."""
-    here = _on_disk(result)
+    here = _here([result])
     rows = result if here else replace(result, table=decimate(result, every))
     background.submit(partial(write_run, rows, folder, every if here else 1), here)
     for extra in run_extras:
@@ -206,9 +234,13 @@ def _write_all(outcome: _Outcome, folder: Path, every: int, extras: Sequence[Ext
     summary = pd.concat([summarize(r) for r in outcome.results.values()], ignore_index=True)
     write_csv_atomic(summary, folder / "summary.csv", float_format="%.6g")
     write_text_atomic(to_markdown(summary), folder / "summary.md")
-    here = any(_on_disk(r) for r in outcome.results.values())
     for extra in extras:
-        background.submit(partial(extra, outcome.results, summary, folder), here)
+        names = extra.runs or tuple(outcome.results)
+        if not set(names) <= set(outcome.results):
+            continue
+        results = {n: outcome.results[n] for n in names}
+        background.submit(partial(extra.write, results, summary, folder),
+                          _here(list(results.values())))
     return summary
 
 
@@ -234,6 +266,7 @@ def run_and_write(jobs: Mapping[str, Callable[[], RunResult]], out_dir: Path, ev
             with _sigint_deferred() as sigint:
                 summary = _write_all(outcome, staging.path, every, extras, background)
                 background.wait()
+                _complete_tables(outcome, staging.path, every, background.lost_worker)
                 manifest.write(staging.path, inputs or {}, outcome.status,
                                [*outcome.results.values(),
                                 *([outcome.failed] if outcome.failed is not None else [])],
@@ -248,9 +281,10 @@ def run_and_write(jobs: Mapping[str, Callable[[], RunResult]], out_dir: Path, ev
     if outcome.error is not None:
         e = outcome.error
         kept = ", ".join(f"{n}.csv" for n in outcome.results)
-        left = f"{e.result.name}.failed.csv" if outcome.failed is not None else "no table"
-        raise type(e)(f"{e}; {target}: {kept + ', ' if kept else ''}{left}, manifest.json",
-                      e.result)
+        left = (f"{e.result.name}.failed.csv" if outcome.failed is not None
+                else "" if e.result.name in outcome.results else "no table")
+        listed = ", ".join(x for x in (kept, left, "manifest.json") if x)
+        raise type(e)(f"{e}; {target}: {listed}", e.result)
     if sigint:
         raise RunInterrupted(f"interrupted while the results were written; they are complete "
                              f"in {target}", _not_started("", "interrupted"))
@@ -269,6 +303,18 @@ def plan_tables(target: Path, shapes: Mapping[str, tuple[int, int, int, int]], e
     check_space(target, space_needed({name: s[:3] for name, s in shapes.items()}, every,
                                      on_disk, figures=figures, viewer=viewer, paper=paper))
     return storage
+
+
+def _complete_tables(outcome: _Outcome, folder: Path, every: int, lost_worker: bool) -> None:
+    """After the writing: every completed run has its CSV (SIGINT while a run's files were
+    written in this process may have stopped it before), and no file half written by a worker
+    that died is left."""
+    if lost_worker:
+        for tmp in folder.glob(".*.tmp"):
+            tmp.unlink(missing_ok=True)
+    for name, res in outcome.results.items():
+        if not (folder / f"{name}.csv").exists():
+            write_run(res, folder, every)
 
 
 def run(planned: PlannedRun, progress: bool = True) -> RunResult:
@@ -372,13 +418,16 @@ def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunRes
 def _scenario_extras(scenario: Scenario, plant_fmu: str | Path | None) -> list[Extras]:
     """With both reference runs: the paper's snapshot figures; its torque and energy figures
     and REPORT.md."""
-    return [partial(_paper_extras, scenario, plant_fmu, part) for part in ("snapshots", "rest")]
+    return [Extras(partial(_paper_extras, scenario, plant_fmu, part), PAPER_RUNS)
+            for part in ("snapshots", "rest")]
+
+
+#: The runs of the paper's figures and REPORT.md.
+PAPER_RUNS = ("individual", "coordinated")
 
 
 def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
                   results: dict[str, RunResult], summary: pd.DataFrame, out_dir: Path) -> None:
-    if not {"individual", "coordinated"} <= set(results):
-        return
     if part == "snapshots":
         shown = {name: drawable(res) for name, res in results.items()}
         drawn = {name: from_result(scenario, res, plant_fmu) for name, res in shown.items()}

@@ -6,11 +6,13 @@ ignore SIGINT (the master decides)."""
 from __future__ import annotations
 
 import errno
+import json
 import os
 import signal
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -126,3 +128,80 @@ def test_in_place_without_workers(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
         bg.submit(partial(_pid_file, tmp_path / "pid"))
         assert int((tmp_path / "pid").read_text()) == os.getpid()  # already done
         bg.wait()
+
+
+def test_a_big_table_is_not_sent_to_the_workers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each task that draws a run gets a copy of its table: beyond 1/16 of the memory limit, or
+    on disk, the run's tasks stay in the master's process (the limit holds)."""
+    from cosim.master import RunResult
+    from cosim.tables import LIMIT_VARIABLE
+
+    table = pd.DataFrame(np.zeros((1000, 10)))  # 80 kB
+    res = RunResult("r", table, [])
+    monkeypatch.setenv(LIMIT_VARIABLE, str(16 * 80_000))
+    assert not jobs._here([res])
+    monkeypatch.setenv(LIMIT_VARIABLE, str(16 * 80_000 - 1))
+    assert jobs._here([res])
+    monkeypatch.setenv(LIMIT_VARIABLE, "1GB")
+    assert jobs._here([RunResult("r", table, [], meta={"table_on_disk": True})])
+    assert jobs._here([res, res]) is False
+
+
+def _interrupt(*args: object) -> None:
+    raise KeyboardInterrupt
+
+
+def test_sigint_while_a_run_is_written_keeps_it_completed(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """SIGINT while a completed run's files are written in the master (here: its figures, with
+    the writing in place): exit 130, the run stays completed with its table, later runs do not
+    start, and the manifest lists exactly the files there."""
+    out = tmp_path / "results"
+    monkeypatch.setenv(ENV, "0")
+    monkeypatch.setattr(jobs, "_run_figures", _interrupt)
+    assert main(["run", "--out", str(out), *SHORT, "--no-viewer"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted while run 'individual''s files were written" in err
+    assert "Traceback" not in err
+    m = json.loads((out / "manifest.json").read_text())
+    runs = {r["name"]: r for r in m["runs"]}
+    assert runs["individual"]["status"] == "ok" and runs["individual"]["table"] == "individual.csv"
+    assert runs["coordinated"]["status"] == "not run"
+    assert set(os.listdir(out)) == {*m["files"], "manifest.json"}
+    assert "individual.csv" in m["files"]
+
+
+#: A file whose existence says a worker has died once already (tests' environment).
+DIED = "COSIM_TEST_DIED"
+
+
+def _die_once(*args: object) -> None:
+    """In a worker, the first time: killed as the out-of-memory killer would; else the real
+    figures."""
+    marker = Path(os.environ[DIED])
+    if not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    REAL_RUN_FIGURES(*args)
+
+
+REAL_RUN_FIGURES = jobs._run_figures
+
+
+def test_a_dead_worker_loses_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                     caplog: pytest.LogCaptureFixture) -> None:
+    """A worker killed while it draws: its task and those after it are done in the master's
+    process, and the folder is published complete."""
+    out = tmp_path / "results"
+    monkeypatch.setenv(DIED, str(tmp_path / "died"))
+    monkeypatch.setattr(jobs, "_run_figures", _die_once)
+    assert main(["run", "--out", str(out), *SHORT, "--no-viewer"]) == 0
+    assert int((tmp_path / "died").read_text()) != os.getpid()  # it was a worker that died
+    assert "a background worker died" in caplog.text
+    names = set(os.listdir(out))
+    assert {"individual.snapshots.png", "coordinated.snapshots.png", "fig4_torque.png",
+            "REPORT.md", "individual.csv", "coordinated.csv"} <= names
+    assert not [n for n in names if n.endswith(".tmp")]
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["status"] == "ok" and set(names) == {*m["files"], "manifest.json"}
