@@ -321,8 +321,10 @@ def test_a_rebuilt_fmu_changes_the_key_and_its_case_runs_again(cluster: dict[str
 def test_interrupted_sweep_keeps_finished_cases_and_resumes(tmp_path: Path) -> None:
     """SIGINT to `cosim sweep` (its own LocalCluster): the finished cases are in cases.parquet,
     the manifest says interrupted, and the same command finishes the rest."""
-    longer = ["path.individual_duration=0.6", "path.phase1_duration=0.6",
-              "path.phase2_duration=0.3"]
+    # cases of about 0.3 s each (the sweep takes seconds: SIGINT after the first finished case
+    # comes well before the last)
+    longer = ["path.individual_duration=3.0", "path.phase1_duration=3.0",
+              "path.phase2_duration=1.5"]
     text = SIX_CASES.replace(json.dumps(SHORT), json.dumps(longer)).replace(
         "[80.0, 100.0, 120.0]", "[70.0, 80.0, 90.0, 100.0, 110.0]")
     path = _write(tmp_path, text)
