@@ -11,7 +11,8 @@ exception reaches :meth:`Background.wait` as it was raised (an ``OSError`` keeps
 full disk in a worker reads as one). A worker that dies (killed, out of memory) breaks the
 pool: the tasks it had not finished, and every later one, are then done in place. With
 ``COSIM_BACKGROUND=0`` every task runs in place at :meth:`Background.submit`: the same work in
-the same order, one process.
+the same order, one process; ``COSIM_BACKGROUND=spawn`` (or ``fork``) chooses how the workers
+start.
 """
 
 from __future__ import annotations
@@ -30,8 +31,10 @@ __all__ = ["ENV", "Background"]
 
 log = logging.getLogger(__name__)
 
-#: Set to 0 to do the background work in place (the same results, one process).
+#: Set to 0 to do the background work in place (the same results, one process), or to a start
+#: method of :data:`START_METHODS` to use it where the platform has it (default: fork if it can).
 ENV = "COSIM_BACKGROUND"
+START_METHODS = ("fork", "spawn")
 
 
 #: Niceness of the workers: the master's simulation keeps its core while they share the rest.
@@ -58,10 +61,13 @@ class Background:
         self._tasks: list[tuple[Callable[[], Any], Future[Any]]] = []
         self._pool: ProcessPoolExecutor | None = None
         self._broken: ProcessPoolExecutor | None = None  # a pool that lost a worker
-        if os.environ.get(ENV, "1") == "0":
+        choice = os.environ.get(ENV, "").strip().lower()
+        if choice == "0":
             return
+        if choice and choice not in START_METHODS:
+            raise ValueError(f"{ENV}={choice!r}: give 0 (write in place), fork or spawn")
         n = workers or min(2, os.cpu_count() or 1)
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        method = choice or ("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         self._pool = ProcessPoolExecutor(n, mp_context=mp.get_context(method),
                                          initializer=_start_worker, initargs=(warm,))
         for _ in range(n):  # start every worker now: their imports overlap the simulation

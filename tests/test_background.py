@@ -40,8 +40,12 @@ def _untimed(path: Path) -> pd.DataFrame:
     return df.drop(columns=[c for c in df.columns if c in TIMES])
 
 
-def test_workers_write_the_same_files_as_one_process(tmp_path: Path,
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_workers_write_the_same_files_as_one_process(tmp_path: Path, method: str,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """Forked workers (Linux) and spawned ones (how Windows and macOS start them: the tasks
+    reach them pickled, by reference to module functions) write what one process writes."""
+    monkeypatch.setenv(ENV, method)
     assert main(["run", "--out", str(tmp_path / "bg"), *SHORT]) == 0
     monkeypatch.setenv(ENV, "0")
     assert main(["run", "--out", str(tmp_path / "one"), *SHORT]) == 0
@@ -117,6 +121,12 @@ def test_workers_ignore_sigint(tmp_path: Path) -> None:
         os.kill(int((tmp_path / "pid").read_text()), signal.SIGINT)
         bg.wait()
     assert (tmp_path / "done").read_text() == "done"
+
+
+def test_a_bad_setting_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(ENV, "threads")
+    with pytest.raises(ValueError, match="COSIM_BACKGROUND='threads': give 0"):
+        Background()
 
 
 def test_in_place_without_workers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
