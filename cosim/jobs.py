@@ -96,19 +96,13 @@ def write_run(result: RunResult, out_dir: Path, every: int, failed: bool = False
     return path
 
 
-def write_run_extras(drawn: DrawnRun, out_dir: Path, viewer: bool) -> list[Path]:
-    """A run's sidecar, figures (whatever its name) and, if asked, its HTML viewer."""
+def write_run_extras(drawn: DrawnRun, out_dir: Path) -> list[Path]:
+    """A run's sidecar and figures (whatever its name)."""
     from cosim import plots  # matplotlib only where something is drawn
 
     side = out_dir / f"{drawn.name}.columns.json"
     write_text_atomic(columns.to_json(drawn.info), side)
-    out = [side, *plots.run_figures(drawn, out_dir)]
-    if viewer:
-        from cosim.viewer import viewer_html
-
-        out.append(out_dir / f"{drawn.name}.html")
-        write_text_atomic(viewer_html(drawn), out[-1])
-    return out
+    return [side, *plots.run_figures(drawn, out_dir)]
 
 
 @dataclass
@@ -404,7 +398,7 @@ def drawable(result: RunResult, max_rows: int = DRAW_ROWS) -> RunResult:
 
 def _run_figures(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
                  out_dir: Path) -> None:
-    write_run_extras(from_result(scenario, drawable(result), plant_fmu), out_dir, viewer=False)
+    write_run_extras(from_result(scenario, drawable(result), plant_fmu), out_dir)
 
 
 def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,

@@ -103,18 +103,13 @@ def _nanmax(block: np.ndarray) -> float:
     return float(np.nanmax(block)) if block.size and np.isfinite(block).any() else math.nan
 
 
-def _attitude_error_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+def attitude_error_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """Rotation angle (deg) between the orientations q (rows, w x y z) and q_ref."""
     w0, v0 = q_ref[0], q_ref[1:]
     # relative rotation q_ref^-1 (x) q; its angle 2 atan2(|vec|, |w|) keeps tiny angles exact
     w = q[:, 0] * w0 + q[:, 1:] @ v0
     v = w0 * q[:, 1:] - q[:, :1] * v0 - np.cross(v0, q[:, 1:])
     return np.degrees(2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w)))
-
-
-def attitude_error_deg(df: pd.DataFrame, q_ref: np.ndarray) -> np.ndarray:
-    """Rotation angle (deg) between the base orientation and q_ref (w, x, y, z)."""
-    return _attitude_error_deg(vec(df, "base.quat", 4), q_ref)
 
 
 @dataclass
@@ -142,7 +137,7 @@ class _Span:
             self.diagnostics[key] = float(np.fmax(self.diagnostics.get(key, math.nan),
                                                   _nanmax(torques[:, cols])))
         self.att_peak = float(np.maximum(self.att_peak,
-                                         _attitude_error_deg(states[:, lay.quat], q0).max()))
+                                         attitude_error_deg(states[:, lay.quat], q0).max()))
         self.P_peak = float(np.maximum(self.P_peak,
                                        np.linalg.norm(states[:, lay.P], axis=1).max()))
         self.L_peak = float(np.maximum(self.L_peak,
