@@ -22,6 +22,7 @@ names it, before any step is taken and before anything is written.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import math
@@ -303,7 +304,14 @@ def dry_start(plant: LoadedFmu, plant_parameters: Mapping[str, Any],
 def arm_reach(urdf: Path, hand_link: str) -> tuple[str, float]:
     """The first moving joint of the chain from the base to ``hand_link`` and the reach from it:
     the sum of the joint-to-joint distances after it, up to the hand's frame (no configuration
-    puts the hand farther from that joint)."""
+    puts the hand farther from that joint). Read once per file version (a sweep asks for the
+    same file's reach in every case)."""
+    st = Path(urdf).stat()
+    return _arm_reach(Path(urdf), st.st_size, st.st_mtime_ns, hand_link)
+
+
+@functools.lru_cache(maxsize=64)
+def _arm_reach(urdf: Path, size: int, mtime_ns: int, hand_link: str) -> tuple[str, float]:
     root = ET.parse(urdf).getroot()
     joints = {j.get("name", ""): j for j in root.findall("joint")}
     chain = read_urdf(urdf).chain(hand_link)

@@ -10,9 +10,11 @@ table), which converts and allocates nothing when it is made.
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import shutil
 import tempfile
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,14 +84,60 @@ class LoadedFmu:
     variables: dict[str, ScalarVariable]
     #: facts derived from the unzipped files, computed once per load (e.g. the joint limits)
     memo: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: the fmpy slave object that loaded the binary; every instance's slave is a copy of it
+    _library: Any = field(default=None, repr=False, compare=False)
+    _live: int = field(default=0, repr=False, compare=False)      # instances not yet freed
+    _removed: bool = field(default=False, repr=False, compare=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def names(self, causality: str, type_: str | None = "Real") -> list[str]:
         """Names of the variables of a causality (and type; None: any), in description order."""
         return [v.name for v in self.model_description.modelVariables
                 if v.causality == causality and (type_ is None or v.type == type_)]
 
+    def slave(self, instance_name: str) -> Any:
+        """An fmpy slave object (FMU2Slave, FMU3Slave) for a new instance of this FMU. fmpy
+        loads the binary and looks up its functions for every object it makes; here that is
+        done once per loaded FMU, and each instance's object is a copy sharing them. Give it
+        back with :meth:`release` when its instance is freed."""
+        with self._lock:
+            if self._removed:
+                raise FmuError(f"{self.path.name}: its unzip folder was removed")
+            if self._library is None:
+                md = self.model_description
+                api = _Fmi3Api if md.fmiVersion == "3.0" else _Fmi2Api
+                self._library = api.slave_class(
+                    guid=md.guid, unzipDirectory=str(self.unzip_dir),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="")
+            slave = copy.copy(self._library)
+            self._live += 1
+        slave.instanceName = instance_name
+        return slave
+
+    def release(self) -> None:
+        """An instance made from :meth:`slave` is freed (the last one after :meth:`cleanup`
+        unloads the binary)."""
+        with self._lock:
+            self._live -= 1
+            library = self._unload()
+        if library is not None:
+            library.freeLibrary()
+
     def cleanup(self) -> None:
+        """Remove the unzip folder, and unload the binary once no instance is left."""
+        with self._lock:
+            self._removed = True
+            library = self._unload()
+        if library is not None:
+            library.freeLibrary()
         shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def _unload(self) -> Any:
+        """The library to unload now (under the lock), if any."""
+        if not self._removed or self._live or self._library is None:
+            return None
+        library, self._library = self._library, None
+        return library
 
 
 # FMI 3.0 type names -> the FMI 2.0 names the master checks connections with (Real, Integer).
@@ -258,15 +306,13 @@ class FmuInstance:
 
     def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False) -> None:
         self.fmu = fmu
-        md = fmu.model_description
-        api_class = _Fmi3Api if md.fmiVersion == "3.0" else _Fmi2Api
-        self.slave = api_class.slave_class(
-            guid=md.guid,
-            unzipDirectory=str(fmu.unzip_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self.slave.instantiate(loggingOn=logger)
+        api_class = _Fmi3Api if fmu.model_description.fmiVersion == "3.0" else _Fmi2Api
+        self.slave = fmu.slave(instance_name)
+        try:
+            self.slave.instantiate(loggingOn=logger)
+        except BaseException:
+            fmu.release()
+            raise
         self._component = self.slave.component
         self._api: _FmiApi = api_class(self.slave)
         self._component_arg = ctypes.c_void_p(self._component)
@@ -403,7 +449,11 @@ class FmuInstance:
                 self.slave.terminate()
             except Exception:  # noqa: BLE001 - an instance that cannot terminate is still freed
                 pass
-        self.slave.freeInstance()
+        # the instance only: the binary stays loaded for the FMU's next instances
+        try:
+            getattr(self.slave, f"{self._api.prefix}FreeInstance")(self.slave.component)
+        finally:
+            self.fmu.release()
 
 
 #: how set_values converts a value for a variable of each type (other types: str)

@@ -86,6 +86,15 @@ class Peak:
             self.limit, self.unit = limit, unit
 
 
+    def merge(self, later: Peak) -> None:
+        """Take in the peak of later rows (the first of equal ratios is kept, as in
+        :meth:`update`)."""
+        if not math.isnan(later.ratio) and (math.isnan(self.ratio) or later.ratio > self.ratio):
+            self.ratio, self.column, self.joint = later.ratio, later.column, later.joint
+            self.time, self.value = later.time, later.value
+            self.limit, self.unit = later.limit, later.unit
+
+
 def warning(run: str, peaks: Mapping[str, Peak]) -> str | None:
     """One line for a run whose torques or joint rates exceed their limits (``peaks``: by
     kind), else None."""

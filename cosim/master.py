@@ -88,7 +88,7 @@ from cosim.fmu import (
 )
 from cosim.paths import fmu_dir
 from cosim.scenario import Phase, Scenario
-from cosim.tables import TableStorage
+from cosim.tables import TablePool, TableStorage
 from cosim.validation import validate_fmu
 
 log = logging.getLogger(__name__)
@@ -153,6 +153,9 @@ class RunResult:
     steps: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
     loop_time: float = 0.0   # the step loops' wall time: fmu_time + the master's own work
+    #: the table's numbers as one float array (rows x columns of ``table``, the phase column
+    #: as float): the array the master's table is a view of; None for a table made otherwise
+    values: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def overhead_per_step(self) -> float:
@@ -314,19 +317,23 @@ def _warn_without_feedthrough(ctrl: LoadedFmu, torques: list[str]) -> None:
 class FmuCache:
     """The loaded FMUs of a caller, by file: each file is unzipped, its model description read
     (and, with ``validate``, validated: once per file content, :mod:`cosim.validation`) once,
-    then reused by every run planned with the cache.
+    then reused by every run planned with the cache. The runs' in-memory tables take their
+    memory from the cache's :attr:`table_pool` (:class:`~cosim.tables.TablePool`): a table's
+    memory is reused by the next run once nothing refers to the table.
 
-    A :class:`~cosim.fmu.LoadedFmu` is only the file, its unzip folder and the parsed
-    description; it holds no library handle (fmpy loads the binary for each instance and unloads
-    it when the instance is freed), and nothing of a run changes it. So a run still gets FMU
-    instances of its own, and reusing the cache changes no result. A file that changes on disk
-    (another size or modification time) is loaded again. ``loads`` counts the files loaded.
-    Whoever makes the cache owns it: :meth:`cleanup` (or ``with FmuCache() as cache:``)
-    removes the unzip folders once no run needs them. Safe to share between threads."""
+    A :class:`~cosim.fmu.LoadedFmu` is the file, its unzip folder, the parsed description and,
+    from its first instance on, the loaded binary, which its instances share (the binaries
+    keep no global mutable state: an instance's data is its own); nothing of a run changes it.
+    So a run still gets FMU instances of its own, and reusing the cache changes no result. A
+    file that changes on disk (another size or modification time) is loaded again. ``loads``
+    counts the files loaded. Whoever makes the cache owns it: :meth:`cleanup` (or ``with
+    FmuCache() as cache:``) removes the unzip folders and unloads the binaries once no run
+    needs them. Safe to share between threads."""
 
     def __init__(self, validate: bool = True) -> None:
         self.validate = validate
         self.loads = 0
+        self.table_pool = TablePool()
         self._loaded: dict[Path, tuple[tuple[int, int], LoadedFmu]] = {}
         self._stale: list[LoadedFmu] = []  # replaced by a newer file: removed at cleanup
         self._lock = threading.Lock()
@@ -485,7 +492,8 @@ def plan(scenario: Scenario, run_name: str, cache: FmuCache, *,
         raise ValueError(f"unknown coupling '{coupling}'; one of {', '.join(COUPLINGS)}")
     plant_f, plans = _plan_run(scenario, run_name, cache, plant_fmu, controllers or {},
                                phase_parameters or {})
-    return PlannedRun(scenario, run_name, plant_f, plans, coupling)
+    return PlannedRun(scenario, run_name, plant_f, plans, coupling,
+                      TableStorage(pool=cache.table_pool))
 
 
 def run(
@@ -839,9 +847,11 @@ class _Simulation:
         self.ctrl: FmuInstance | None = None
         self.bar = tqdm(total=sum(p.steps for p in plans), disable=not progress, desc=run_name,
                         unit="step", mininterval=0.5, leave=False)
-        self._period: Callable[[_Link, int, np.ndarray], None] = {
-            "dependency-ordered": self._period_ordered, "jacobi": self._period_jacobi,
-            "gauss-seidel": self._period_gauss_seidel}[coupling]
+        # the method's name, not the bound method: no reference cycle keeps a finished run's
+        # table alive until the garbage collector runs
+        self._period_name = {"dependency-ordered": "_period_ordered",
+                             "jacobi": "_period_jacobi",
+                             "gauss-seidel": "_period_gauss_seidel"}[coupling]
 
     def run(self) -> RunResult:
         rec, plant, result = self.rec, self.plant, self.result
@@ -873,6 +883,7 @@ class _Simulation:
             result.loop_time = self.loop_time
             result.steps = sum(r.steps for r in self.records)
             result.table = rec.table()
+            result.values = rec.data[:rec.row]
             result.table["phase"] = result.table["phase"].astype(int)
         return result
 
@@ -947,16 +958,17 @@ class _Simulation:
 
     def _periods(self, link: _Link, plan: PhasePlan, record: PhaseRecord,
                  until: Predicate | None) -> None:
-        """A phase's periods one by one through :attr:`_period` (any coupling, an ``until``
+        """A phase's periods one by one through :attr:`_period_name` (any coupling, an ``until``
         predicate)."""
         plant, rec = self.plant, self.rec
+        period: Callable[[_Link, int, np.ndarray], None] = getattr(self, self._period_name)
         for k in range(plan.steps):
             y = plant.get(self.pout)
             if until is not None and k > 0 and until(y):
                 record.end_reason = plan.phase.until or ""
                 break
             t0 = time.perf_counter()
-            self._period(link, plan.index, y)
+            period(link, plan.index, y)
             self._fmu_phase += time.perf_counter() - t0
             rec.commit()
             record.steps += 1

@@ -8,9 +8,11 @@ table in memory and the same table on disk give the same summary, bit for bit.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -24,8 +26,8 @@ log = logging.getLogger(__name__)
 
 def torque_norm(df: pd.DataFrame) -> np.ndarray:
     """|tau| (N m) per row."""
-    cols = [c for c in df.columns if c.startswith("tau[")]
-    return np.linalg.norm(df[cols].to_numpy(), axis=1)
+    cols = [c for c in df.columns.tolist() if c.startswith("tau[")]
+    return row_norms(df[cols].to_numpy(dtype=float))
 
 
 def vec(df: pd.DataFrame, name: str, n: int = 3) -> np.ndarray:
@@ -62,40 +64,65 @@ class ExactSum:
         return math.fsum(self.parts) if self.parts else 0.0
 
 
+#: columns of a block: a slice where they are adjacent (a view, no copy), else their positions
+Index = slice | list[int]
+
+
+def _index(positions: list[int]) -> Index:
+    """The positions as a slice if they are adjacent and in order."""
+    if positions and positions == list(range(positions[0], positions[0] + len(positions))):
+        return slice(positions[0], positions[0] + len(positions))
+    return positions
+
+
+def _adjacent(positions: list[int]) -> list[list[int]]:
+    """The positions cut into runs of adjacent ones, in order."""
+    runs: list[list[int]] = []
+    for k in positions:
+        if runs and runs[-1][-1] + 1 == k:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    return runs
+
+
 @dataclass(frozen=True)
 class _Layout:
     """The positions of the columns the reductions read (found once per table: indexing the
     columns of a pandas frame by name, chunk by chunk, cost more than the reductions)."""
 
     time: int
-    tau: list[int]
-    quat: list[int]
-    P: list[int]
-    L: list[int]
+    tau: Index
+    quat: Index
+    P: Index
+    L: Index
     diagnostics: dict[str, list[int]]   # _DIAGNOSTICS' key -> the columns ending in its name
-    limited: dict[str, tuple[list[str], list[int]]]  # kind -> its limits' columns, positions
-    take: list[int]                     # the table's columns these are positions among
+    limited: dict[str, tuple[list[str], Index]]  # kind -> its limits' columns, positions
+    take: list[int] | None              # the table's columns these are positions among (None:
+                                        # all of them)
 
     @classmethod
-    def of(cls, columns: list[str], limits: Limits) -> _Layout:
-        """The positions among the columns the reductions need (``take``, in table order)."""
+    def of(cls, columns: list[str], limits: Limits, every: bool = False) -> _Layout:
+        """The positions among the columns the reductions need (``take``, in table order), or
+        among all the columns (``every``: blocks of whole rows)."""
         needed = {"time", *(c for c in columns if c.startswith(("tau[", "base.quat[", "P[", "L["))
                             or c.endswith(tuple(_DIAGNOSTICS.values()))),
                   *(c for kind in KINDS for c in limits.get(kind, {}))}
         take = [k for k, c in enumerate(columns) if c in needed]
-        pos = {columns[k]: i for i, k in enumerate(take)}
+        pos = {columns[k]: (k if every else i) for i, k in enumerate(take)}
 
-        def v(name: str, n: int = 3) -> list[int]:
-            return [pos[f"{name}[{i}]"] for i in range(1, n + 1)]
+        def v(name: str, n: int = 3) -> Index:
+            return _index([pos[f"{name}[{i}]"] for i in range(1, n + 1)])
 
         limited = {}
         for kind in KINDS:
             cols = [c for c in limits.get(kind, {}) if c in pos]
-            limited[kind] = (cols, [pos[c] for c in cols])
-        return cls(pos["time"], [k for c, k in pos.items() if c.startswith("tau[")],
+            limited[kind] = (cols, _index([pos[c] for c in cols]))
+        return cls(pos["time"], _index([k for c, k in pos.items() if c.startswith("tau[")]),
                    v("base.quat", 4), v("P"), v("L"),
                    {key: [k for c, k in pos.items() if c.endswith(suffix)]
-                    for key, suffix in _DIAGNOSTICS.items()}, limited, take)
+                    for key, suffix in _DIAGNOSTICS.items()}, limited,
+                   None if every else take)
 
 
 def _nanmax(block: np.ndarray) -> float:
@@ -103,13 +130,22 @@ def _nanmax(block: np.ndarray) -> float:
     return float(np.nanmax(block)) if block.size and np.isfinite(block).any() else math.nan
 
 
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """The Euclidean norm of each row, its squares summed column after column: the same
+    bits whatever the array's memory layout (numpy's own reduction order depends on it)."""
+    acc = np.square(x[:, 0])
+    for k in range(1, x.shape[1]):
+        acc += np.square(x[:, k])
+    return np.sqrt(acc)
+
+
 def attitude_error_deg(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """Rotation angle (deg) between the orientations q (rows, w x y z) and q_ref."""
     w0, v0 = q_ref[0], q_ref[1:]
     # relative rotation q_ref^-1 (x) q; its angle 2 atan2(|vec|, |w|) keeps tiny angles exact
-    w = q[:, 0] * w0 + q[:, 1:] @ v0
+    w = q[:, 0] * w0 + q[:, 1] * v0[0] + q[:, 2] * v0[1] + q[:, 3] * v0[2]
     v = w0 * q[:, 1:] - q[:, :1] * v0 - np.cross(v0, q[:, 1:])
-    return np.degrees(2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w)))
+    return np.degrees(2.0 * np.arctan2(row_norms(v), np.abs(w)))
 
 
 @dataclass
@@ -130,7 +166,7 @@ class _Span:
         also count for the torques."""
         torques = states[:n_torques]
         if n_torques:
-            tn = np.linalg.norm(torques[:, lay.tau], axis=1)
+            tn = row_norms(torques[:, lay.tau])
             self.tau_peak = float(np.maximum(self.tau_peak, tn.max()))
             self.tau_sq.add(np.square(tn).tolist())
         for key, cols in lay.diagnostics.items():
@@ -139,76 +175,157 @@ class _Span:
         self.att_peak = float(np.maximum(self.att_peak,
                                          attitude_error_deg(states[:, lay.quat], q0).max()))
         self.P_peak = float(np.maximum(self.P_peak,
-                                       np.linalg.norm(states[:, lay.P], axis=1).max()))
+                                       row_norms(states[:, lay.P]).max()))
         self.L_peak = float(np.maximum(self.L_peak,
-                                       np.linalg.norm(states[:, lay.L], axis=1).max()))
+                                       row_norms(states[:, lay.L]).max()))
         for kind, rows in (("effort", torques), ("velocity", states)):
             cols, at = lay.limited[kind]
             self.peaks[kind].update(rows[:, lay.time], rows[:, at], cols, limits.get(kind, {}))
 
+    def merge(self, later: _Span) -> None:
+        """Take in the reductions of the span that follows this one (its first state this
+        one's last): the same values as one span over both."""
+        self.tau_peak = float(np.maximum(self.tau_peak, later.tau_peak))
+        self.tau_sq.add(later.tau_sq.parts)
+        for key, value in later.diagnostics.items():
+            self.diagnostics[key] = float(np.fmax(self.diagnostics.get(key, math.nan), value))
+        self.att_peak = float(np.maximum(self.att_peak, later.att_peak))
+        self.P_peak = float(np.maximum(self.P_peak, later.P_peak))
+        self.L_peak = float(np.maximum(self.L_peak, later.L_peak))
+        for kind, peak in later.peaks.items():
+            self.peaks[kind].merge(peak)
 
-def _span(df: pd.DataFrame, a: int, b: int, lay: _Layout, q0: np.ndarray,
-          limits: Limits) -> _Span:
+
+class _Rows:
+    """Blocks of a run's table as float arrays: from the array the master's table is a view
+    of (:attr:`RunResult.values`), else from the frame."""
+
+    def __init__(self, result: RunResult) -> None:
+        self.df = result.table
+        self.values = result.values
+        self.names: list[str] = self.df.columns.tolist()
+        self.position = {c: k for k, c in enumerate(self.names)}
+
+    def block(self, a: int, b: int, columns: list[int] | None) -> np.ndarray:
+        """Rows [a, b) of the columns at these positions (None: all, only with values)."""
+        if self.values is None:
+            return self.df.iloc[a:b, columns].to_numpy(dtype=float)
+        rows = self.values[a:b]
+        if columns is None:
+            return rows
+        runs = [_index(list(g)) for g in _adjacent(columns)]  # copies of slices: no gather
+        return np.concatenate([rows[:, r] for r in runs], axis=1) if len(runs) > 1 \
+            else np.array(rows[:, runs[0]])
+
+    def cells(self, rows: list[int], names: list[str]) -> dict[str, np.ndarray]:
+        """The named columns at these rows, by name."""
+        cols = [self.position[n] for n in names]
+        if self.values is not None:
+            got = self.values[rows].take(cols, axis=1)
+        else:
+            got = self.df.iloc[rows, cols].to_numpy(dtype=float)
+        return {n: got[:, k] for k, n in enumerate(names)}
+
+
+def _span(rows: _Rows, a: int, b: int, lay: _Layout, q0: np.ndarray, limits: Limits) -> _Span:
     """The reductions over rows a..b, chunk by chunk (each chunk the columns they need as one
     float array)."""
     out = _Span()
     for i, j in row_chunks(a, b + 1):
-        out.take(df.iloc[i:j, lay.take].to_numpy(dtype=float), max(0, min(j, b) - i), lay, q0,
-                 limits)
+        out.take(rows.block(i, j, lay.take), max(0, min(j, b) - i), lay, q0, limits)
     return out
+
+
+def _tiles(spans: list[tuple[int, int]], n_rows: int) -> bool:
+    """Whether the phases' spans (a, b) cover the table's rows one after the other, each
+    starting at the last state of the one before: the whole run is then their merge."""
+    ends = [0, *(x for a, b in spans for x in (a, b)), n_rows - 1]
+    return bool(spans) and all(ends[k] == ends[k + 1] for k in range(0, len(ends), 2))
+
+
+#: the columns the summary reads at the ends of a span (states at its first and last row)
+_VECTORS = ("base.r", "hand1.r", "grasp1.r", "hand2.r", "grasp2.r")
+_ENDS = ["time", "E_abs", "work", "tau_sq_int", "KE_lost",
+         *(f"{v}[{i}]" for v in _VECTORS for i in (1, 2, 3))]
+_QUAT = [f"base.quat[{i}]" for i in range(1, 5)]
+
+
+def _vector(cells: dict[str, np.ndarray], name: str, k: int, n: int = 3) -> np.ndarray:
+    """The vector ``name[1..n]`` at the k-th of the rows ``cells`` holds."""
+    return np.array([cells[f"{name}[{i}]"][k] for i in range(1, n + 1)])
 
 
 def summarize(result: RunResult) -> pd.DataFrame:
     """One row per phase and one 'all' row: SI units, names say what is computed. Logs one
     warning when the run's torques or joint rates exceed their URDF limits."""
-    df = result.table
-    q0 = vec(df.iloc[[0]], "base.quat", 4)[0]
+    return pd.DataFrame(summary_rows(result))
+
+
+def summary_rows(result: RunResult) -> list[dict[str, Any]]:
+    """The rows of :func:`summarize`, as dicts (column -> value)."""
+    rows = _Rows(result)
+    n_rows = len(rows.df)
+    q0 = _vector(rows.cells([0], _QUAT), "base.quat", 0, 4)
     limits: Limits = result.meta.get("limits", {})
-    lay = _Layout.of(list(df.columns), limits)
-    rows = []
+    lay = _Layout.of(rows.names, limits, every=rows.values is not None)
     spans = [(p.name, p.controller, p.row_start, p.row_end, p.wall_time, p.fmu_time, p.end_reason)
              for p in result.phases]
-    spans.append(("all", "", 0, len(df) - 1, result.wall_time, result.fmu_time, ""))
+    reductions = [_span(rows, a, b, lay, q0, limits) for _, _, a, b, *_ in spans]
+    if _tiles([(a, b) for _, _, a, b, *_ in spans], n_rows):
+        whole = _Span()
+        for red in reductions:
+            whole.merge(red)
+    else:
+        whole = _span(rows, 0, n_rows - 1, lay, q0, limits)
+    spans.append(("all", "", 0, n_rows - 1, result.wall_time, result.fmu_time, ""))
+    reductions.append(whole)
     h = float(result.meta.get("period", np.nan))
-    for name, ctrl, a, b, wall, fmu, reason in spans:
-        ends = df.iloc[[a, b]]        # states at the phase start and end
-        red = _span(df, a, b, lay, q0, limits)  # torques over [t_a, t_b), states at t_a..t_b
-        rows.append({
+    out = []
+    for (name, ctrl, a, b, wall, fmu, reason), red in zip(spans, reductions, strict=True):
+        e = rows.cells([a, b], _ENDS)   # states at the phase start and end
+        start, end = (functools.partial(_vector, e, k=k) for k in (0, 1))
+        out.append({
             "run": result.name,
             "phase": name,
             "controller": ctrl.rsplit("/", 1)[-1],
-            "t_start_s": float(ends["time"].iloc[0]),
-            "t_end_s": float(ends["time"].iloc[1]),
+            "t_start_s": float(e["time"][0]),
+            "t_end_s": float(e["time"][1]),
             "end_reason": reason,
             "peak_tau_norm_Nm": red.tau_peak if b > a else np.nan,
             "rms_tau_norm_Nm": math.sqrt(red.tau_sq.value / (b - a)) if b > a else np.nan,
-            "E_abs_J": float(np.diff(ends["E_abs"].to_numpy())[0]),
-            "work_J": float(np.diff(ends["work"].to_numpy())[0]),
-            "tau_sq_int_N2m2s": float(np.diff(ends["tau_sq_int"].to_numpy())[0]),
+            "E_abs_J": float(e["E_abs"][1] - e["E_abs"][0]),
+            "work_J": float(e["work"][1] - e["work"][0]),
+            "tau_sq_int_N2m2s": float(e["tau_sq_int"][1] - e["tau_sq_int"][0]),
             "max_hand1_pos_err_m": red.diagnostics["hand1_pos"],
             "max_hand2_pos_err_m": red.diagnostics["hand2_pos"],
             "max_e_err_m": red.diagnostics["e"],
             "max_base_att_err_deg": red.att_peak,
-            "base_displacement_m": float(np.linalg.norm(np.diff(vec(ends, "base.r"), axis=0))),
-            "final_hand1_to_grasp1_m": float(np.linalg.norm(
-                vec(ends.iloc[[1]], "hand1.r") - vec(ends.iloc[[1]], "grasp1.r"))),
-            "final_hand2_to_grasp2_m": float(np.linalg.norm(
-                vec(ends.iloc[[1]], "hand2.r") - vec(ends.iloc[[1]], "grasp2.r"))),
+            "base_displacement_m": float(np.linalg.norm(end("base.r") - start("base.r"))),
+            "final_hand1_to_grasp1_m": float(np.linalg.norm(end("hand1.r") - end("grasp1.r"))),
+            "final_hand2_to_grasp2_m": float(np.linalg.norm(end("hand2.r") - end("grasp2.r"))),
             "max_P_norm_kgm_s": red.P_peak,
             "max_L_norm_kgm2_s": red.L_peak,
             "max_effort_ratio": red.peaks["effort"].ratio,
             "max_velocity_ratio": red.peaks["velocity"].ratio,
-            "KE_lost_J": float(np.diff(ends["KE_lost"].to_numpy())[0]),
+            "KE_lost_J": float(e["KE_lost"][1] - e["KE_lost"][0]),
             "wall_time_s": wall,
             "fmu_time_s": fmu,
             "steps": int(b - a),
             "period_s": h,
             "coupling": result.meta.get("coupling", ""),
         })
-    line = warning(result.name, red.peaks)  # the 'all' span's
+    line = warning(result.name, whole.peaks)
     if line:
         log.warning("%s", line)
-    return pd.DataFrame(rows)
+    return out
+
+
+def columns_frame(result: RunResult, names: list[str], a: int = 0,
+                  b: int | None = None) -> pd.DataFrame:
+    """The named columns of a run's rows [a, b) as a frame of their own (one float array)."""
+    rows = _Rows(result)
+    b = len(rows.df) if b is None else b
+    return pd.DataFrame(rows.block(a, b, [rows.position[n] for n in names]), columns=names)
 
 
 def to_markdown(df: pd.DataFrame, columns: list[str] | None = None) -> str:

@@ -31,12 +31,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cosim import master
 from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
 from cosim.master import FmuCache, RunError, RunResult
 from cosim.report import arm2_motion, torque_below
-from cosim.summary import summarize
+from cosim.summary import columns_frame, summary_rows
 
 #: The status of a case row. ``ok``: every run finished and every hand ended at its grasp point;
 #: ``not_reached``: the runs finished, a hand did not (reason says which); ``failed``: a run
@@ -48,6 +50,8 @@ DONE = frozenset({"ok", "not_reached", "failed", "invalid"})
 DERIVED = ("E_abs_ratio", "tau_sq_ratio", "phase1_below_fraction", "arm2_approach_m")
 _NOT_METRICS = {"run", "phase"}
 _WHEELS = ("x", "y", "z")
+#: the columns :func:`cosim.report.arm2_motion` reads
+_ARM2 = [f"{v}[{i}]" for v in ("hand1.r", "hand2.r", "grasp2.r") for i in (1, 2, 3)]
 
 
 @dataclass(frozen=True)
@@ -79,19 +83,22 @@ class CaseOutcome:
     series: dict[str, bytes] = field(default_factory=dict)
 
 
+def _torques(result: RunResult) -> list[str]:
+    return [c for c in result.table.columns.tolist() if c.startswith("tau[")]
+
+
 def wheel_metrics(result: RunResult) -> dict[str, float]:
-    """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run."""
-    tab = result.table.iloc[:-1]
-    taus = [c for c in tab.columns if c.startswith("tau[")]
+    """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run (each sum exactly rounded)."""
+    tab = columns_frame(result, _torques(result)[-3:], 0, len(result.table) - 1).to_numpy()
     h = float(result.meta.get("period", math.nan))
-    sq = (tab[taus[-3:]].to_numpy() ** 2).sum(axis=0) * h
+    sq = [math.fsum(np.square(tab[:, k]).tolist()) * h for k in range(tab.shape[1])]
     return {f"rw_{a}_tau_sq_int_N2m2s": float(v) for a, v in zip(_WHEELS, sq, strict=True)}
 
 
 def run_metrics(result: RunResult) -> dict[str, Any]:
     """Every summary column of every phase (and 'all') of a run, as ``RUN.PHASE.COLUMN``."""
     out: dict[str, Any] = {}
-    for row in summarize(result).to_dict("records"):
+    for row in summary_rows(result):
         prefix = f"{result.name}.{row['phase']}."
         out.update({prefix + k: v for k, v in row.items() if k not in _NOT_METRICS})
     out.update({f"{result.name}.all.{k}": v for k, v in wheel_metrics(result).items()})
@@ -101,8 +108,9 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
 def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any]) -> dict[str, float]:
     """Coordinated against individual (see the module doc)."""
     p1 = coo.phases[0]
-    phase1 = coo.table.iloc[p1.row_start:p1.row_end]
-    below, _ = torque_below(ind.table.iloc[:-1], phase1)
+    phase1 = columns_frame(coo, ["time", *_torques(coo), *_ARM2], p1.row_start, p1.row_end)
+    individual = columns_frame(ind, ["time", *_torques(ind)], 0, len(ind.table) - 1)
+    below, _ = torque_below(individual, phase1)
     return {
         "E_abs_ratio": m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"],
         "tau_sq_ratio": (m["coordinated.all.tau_sq_int_N2m2s"]

@@ -20,9 +20,11 @@ import contextlib
 import errno
 import os
 import re
+import sys
 import tempfile
+import threading
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +77,59 @@ def nearest_folder(path: Path) -> Path:
     return next(p for p in (path, *path.parents) if p.exists())
 
 
+class TablePool:
+    """Memory for in-memory tables, kept when a table is dropped and given to the next one
+    that fits, so that a process running many runs one after the other (a sweep's worker)
+    does not have the kernel map and zero every new table's pages. A buffer is free again once
+    nothing refers to the arrays made from it (numpy's views keep their base alive: the pool
+    counts the references to it). It keeps at most ``buffers`` buffers and ``max_bytes``
+    bytes of them (None: a quarter of :func:`memory_limit` when asked). Safe to share between
+    threads."""
+
+    def __init__(self, buffers: int = 4, max_bytes: int | None = None) -> None:
+        self.buffers = buffers
+        self.max_bytes = max_bytes
+        self.reused = 0  # arrays given from a kept buffer
+        self._kept: list[np.ndarray] = []
+        self._lock = threading.Lock()
+
+    def _free(self, i: int) -> bool:
+        """Whether nothing but the pool refers to its i-th buffer (the references counted:
+        the pool's list, and the argument of getrefcount)."""
+        return sys.getrefcount(self._kept[i]) == 2
+
+    def array(self, shape: tuple[int, int], dtype: np.dtype) -> np.ndarray:
+        """An uninitialised array of this shape and type."""
+        nbytes = _nbytes(shape, dtype)
+        with self._lock:
+            fits = [i for i in range(len(self._kept))
+                    if self._kept[i].nbytes >= nbytes and self._free(i)]
+            if fits:
+                self.reused += 1
+                buf = self._kept[min(fits, key=lambda i: self._kept[i].nbytes)]
+            else:
+                limit = self.max_bytes if self.max_bytes is not None else memory_limit() // 4
+                self._make_room(nbytes, limit)
+                buf = np.empty(max(nbytes, 1), dtype=np.uint8)
+                if len(self._kept) < self.buffers and self._bytes() + buf.nbytes <= limit:
+                    self._kept.append(buf)
+            return buf[:nbytes].view(dtype).reshape(shape)
+
+    def _bytes(self) -> int:
+        return sum(b.nbytes for b in self._kept)
+
+    def _make_room(self, nbytes: int, limit: int) -> None:
+        """Drop free buffers, the smallest first, until a new one of nbytes fits."""
+        while len(self._kept) >= self.buffers or self._bytes() + nbytes > limit:
+            free = [i for i in range(len(self._kept)) if self._free(i)]
+            if not free:
+                return
+            del self._kept[min(free, key=lambda i: self._kept[i].nbytes)]
+
+    def __len__(self) -> int:
+        return len(self._kept)
+
+
 @dataclass(frozen=True)
 class TableStorage:
     """Where a table goes: in memory if its bytes are at most ``limit`` (None: the
@@ -83,6 +138,8 @@ class TableStorage:
 
     limit: int | None = None
     folder: Path | None = None
+    #: where the in-memory arrays come from (None: a new allocation each)
+    pool: TablePool | None = field(default=None, compare=False)
 
     def on_disk(self, nbytes: int) -> bool:
         return nbytes > (memory_limit() if self.limit is None else self.limit)
@@ -96,7 +153,8 @@ class TableStorage:
         their bytes together; whether they are on disk. ``what`` names them in an error."""
         nbytes = sum(_nbytes(shape, dtype) for shape, dtype in shapes)
         if not self.on_disk(nbytes):
-            return False, [np.empty(shape, dtype) for shape, dtype in shapes]
+            new = self.pool.array if self.pool is not None else np.empty
+            return False, [new(shape, dtype) for shape, dtype in shapes]
         folder = self.where()
         return True, [file_array(folder, shape, dtype, what) for shape, dtype in shapes]
 

@@ -1,10 +1,12 @@
 """The master's loaded-FMU cache (``cosim.master.FmuCache``): runs that share one load each FMU
 file once, give tables bit-identical to runs that load their own (FMI 2.0 and 3.0), and leave
-the cache's files to its owner; a file changed on disk is loaded again. The unzip folders are
-counted in a temp folder of the test's own."""
+the cache's files to its owner; a file changed on disk is loaded again; instances share the
+loaded binary and the runs the table memory. The unzip folders are counted in a temp folder of
+the test's own."""
 
 from __future__ import annotations
 
+import gc
 import shutil
 import tempfile
 import zipfile
@@ -16,7 +18,7 @@ from conftest import PAPER
 from fmpy import read_model_description
 
 from cosim import master, scenario
-from cosim.fmu import FmuError
+from cosim.fmu import FmuError, FmuInstance
 from cosim.paths import fmu_dir
 
 SHORT = ["path.individual_duration=0.25", "path.phase1_duration=0.25",
@@ -106,3 +108,42 @@ def test_a_missing_or_broken_file_is_an_error_and_not_cached(tmp_path: Path) -> 
     with pytest.raises(FmuError, match="bad.fmu is not an FMU"):
         cache.get(bad)
     assert cache.loads == 0 and len(cache) == 0
+
+
+def test_instances_share_the_loaded_binary_until_the_last_one_after_cleanup(
+        unzip_root: Path) -> None:
+    """fmpy loads an FMU's binary per slave object; the cache's LoadedFmu loads it once and its
+    instances copy that object. Cleaning up while an instance lives keeps the binary until the
+    instance is freed (a sweep's plugin may be torn down while a cancelled case still runs)."""
+    cache = master.FmuCache(validate=False)
+    f = cache.get(fmu_dir() / "rac_controller.fmu")
+    a, b = FmuInstance(f, "a"), FmuInstance(f, "b")
+    assert a.slave.dll is b.slave.dll and a.slave.component != b.slave.component
+    a.initialize(parameters={"kp": 7.0})
+    b.initialize()
+    assert a.get_value("kp") == 7.0 and b.get_value("kp") != 7.0  # each its own data
+    a.close(terminate=False)
+    cache.cleanup()
+    assert _unzipped(unzip_root) == [] and f._library is not None  # b still uses it
+    assert b.get_value("kp") != 7.0
+    b.close(terminate=False)
+    assert f._library is None
+    with pytest.raises(FmuError, match="unzip folder was removed"):
+        FmuInstance(f, "c")
+
+
+def test_a_finished_runs_table_memory_goes_to_the_next_run_without_the_collector(
+        short: scenario.Scenario) -> None:
+    """No reference cycle keeps a run's objects alive: with the garbage collector off, the
+    cache's table pool gets its memory back as soon as the result is dropped."""
+    gc.disable()
+    try:
+        with master.FmuCache(validate=False) as cache:
+            res = master.run(short, "coordinated", progress=False, cache=cache)
+            first = res.table.copy()
+            del res
+            again = master.run(short, "coordinated", progress=False, cache=cache)
+            assert cache.table_pool.reused == 2     # the float table and the Boolean one
+            pd.testing.assert_frame_equal(again.table, first, check_exact=True)
+    finally:
+        gc.enable()

@@ -5,6 +5,7 @@ on the results folder's file system, or nothing runs."""
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import os
 from pathlib import Path
@@ -112,7 +113,9 @@ def test_the_table_on_disk_is_the_same_bits_and_its_summary_too(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """master.run with the table in memory and on disk (1 kB limit, chunks of 777 rows): the
     same table bit for bit (a frame over the mapped file, not a copy), the same summary to the
-    last bit, whatever the chunking."""
+    last bit, whatever the chunking; and the same again when the summary reads the frame
+    alone (not the master's array), and for the whole run read at once instead of merged from
+    its phases."""
     scn = scenario.load(PAPER)
     monkeypatch.delenv(tables.LIMIT_VARIABLE, raising=False)
     mem = master.run(scn, "coordinated", progress=False, validate=False)
@@ -126,6 +129,29 @@ def test_the_table_on_disk_is_the_same_bits_and_its_summary_too(
     assert np.array_equal(mem.table.to_numpy(float), disk.table.to_numpy(float), equal_nan=True)
     a, b = (summarize(r).drop(columns=TIMINGS) for r in (mem, disk))
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+    assert mem.values is not None and len(mem.phases) == 2
+    frame_only = summarize(dataclasses.replace(mem, values=None)).drop(columns=TIMINGS)
+    pd.testing.assert_frame_equal(a, frame_only, check_exact=True)
+    whole = summarize(dataclasses.replace(mem, phases=[])).drop(columns=TIMINGS)
+    pd.testing.assert_frame_equal(a.iloc[[-1]].reset_index(drop=True), whole, check_exact=True)
+
+
+def test_the_table_pool_reuses_only_free_memory_within_its_bounds() -> None:
+    pool = tables.TablePool(buffers=2, max_bytes=10_000)
+    a = pool.array((100, 5), np.dtype(np.float64))          # 4000 bytes, kept
+    a[...] = 1.0
+    frame = pd.DataFrame(a[:10], copy=False)
+    del a
+    b = pool.array((100, 5), np.dtype(np.float64))          # the first is still in use
+    assert pool.reused == 0 and len(pool) == 2
+    del frame
+    c = pool.array((50, 4), np.dtype(np.int32))             # fits in the first, free again
+    assert pool.reused == 1 and c.shape == (50, 4) and c.dtype == np.int32
+    big = pool.array((1000, 5), np.dtype(np.float64))       # beyond max_bytes: not kept
+    assert len(pool) == 2 and big.shape == (1000, 5)
+    del b, c
+    pool.array((200, 5), np.dtype(np.float64))              # 8000 bytes: room made for it
+    assert len(pool) == 1 and pool._bytes() == 8000
 
 
 def _mapped(a: np.ndarray) -> bool:
