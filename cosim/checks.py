@@ -21,14 +21,12 @@ names it, before any step is taken and before anything is written.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
-import io
 import math
 import shutil
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -36,6 +34,7 @@ import numpy as np
 from fmpy.model_description import ScalarVariable
 
 from cosim.fmu import FmuError, FmuInstance, LoadedFmu
+from cosim.fmu_log import ERROR
 from cosim.robot import read_urdf
 from cosim.scenario import Phase
 from cosim.tables import LIMIT_VARIABLE, nearest_folder
@@ -238,44 +237,37 @@ def check_space(target: Path, need: Mapping[str, int]) -> None:
 
 # ---- the dry pass ------------------------------------------------------------------------------
 
-@contextlib.contextmanager
-def _fmu_messages() -> Iterator[io.StringIO]:
-    """What the FMUs log meanwhile (fmpy prints their messages), kept instead of printed."""
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        yield buf
-
-
-_LABELS = ("[ERROR] ", "[FATAL] ")
-
-
-def _rejected(what: str, messages: io.StringIO, e: Exception) -> FmuError:
+def _rejected(what: str, messages: list[tuple[int, str]], e: Exception) -> FmuError:
     """The error of an FMU that refused a call: its logged errors (else all it logged, else
     the exception)."""
-    lines = [ln.strip() for ln in messages.getvalue().splitlines() if ln.strip()]
-    errors = [ln.removeprefix(_LABELS[0]).removeprefix(_LABELS[1]) for ln in lines
-              if ln.startswith(_LABELS)] or lines
+    said = [(status, m.strip()) for status, m in messages if m.strip()]
+    errors = [m for status, m in said if status >= ERROR] or [m for _, m in said]
     return FmuError(f"{what}: {'; '.join(errors) if errors else e}")
 
 
 def _initialised(fmu: LoadedFmu, name: str, params: Mapping[str, Any], what: str,
                  read: Callable[[FmuInstance], Any] | None = None) -> Any:
     """Instantiate and initialise an FMU with ``params``, ``read`` it, free it. ``what``
-    names it and its values in an error."""
+    names it and its values in an error, with what the FMU logged (kept, not shown, when it
+    accepts them)."""
     ok = False
-    with _fmu_messages() as messages:
-        try:
-            inst = FmuInstance(fmu, f"{name} {DRY_PASS}")
-        except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception here
-            raise _rejected(f"{fmu.path.name} cannot be instantiated", messages, e) from None
-        try:
-            inst.initialize(start_time=0.0, parameters=params)
-            out = read(inst) if read else None
-            ok = True
-        except Exception as e:  # noqa: BLE001 - any failure is the FMU rejecting the values
-            raise _rejected(what, messages, e) from None
-        finally:
-            inst.close(terminate=ok)
+    messages: list[tuple[int, str]] = []
+
+    def keep(status: int, message: str) -> None:
+        messages.append((status, message))
+
+    try:
+        inst = FmuInstance(fmu, f"{name} {DRY_PASS}", sink=keep)
+    except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception here
+        raise _rejected(f"{fmu.path.name} cannot be instantiated", messages, e) from None
+    try:
+        inst.initialize(start_time=0.0, parameters=params)
+        out = read(inst) if read else None
+        ok = True
+    except Exception as e:  # noqa: BLE001 - any failure is the FMU rejecting the values
+        raise _rejected(what, messages, e) from None
+    finally:
+        inst.close(terminate=ok)
     return out
 
 

@@ -26,6 +26,8 @@ from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from cosim.fmu_log import FMI2_ROUTES, Sink, fmi3_logger, log_sink
+
 
 class FmuError(RuntimeError):
     """An FMU call failed or an FMU lacks what the caller needs."""
@@ -234,6 +236,12 @@ class _FmiApi:
         """From Instantiated to Initialization Mode, the parameters set on the way."""
         raise NotImplementedError
 
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        """Instantiate with the FMU's messages going to ``sink``; returns what to call once
+        the instance is freed."""
+        raise NotImplementedError
+
 
 class _Fmi2Api(_FmiApi):
     prefix = "fmi2"
@@ -259,6 +267,16 @@ class _Fmi2Api(_FmiApi):
         slave.setupExperiment(startTime=start_time)
         set_parameters()
         slave.enterInitializationMode()
+
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        callbacks, number = FMI2_ROUTES.callbacks(sink)
+        try:
+            slave.instantiate(callbacks=callbacks, loggingOn=logging_on)  # fmpy keeps them
+        except BaseException:
+            FMI2_ROUTES.release(number)
+            raise
+        return lambda: FMI2_ROUTES.release(number)
 
 
 class _Fmi3Api(_FmiApi):
@@ -299,17 +317,25 @@ class _Fmi3Api(_FmiApi):
         set_parameters()
         slave.enterInitializationMode(startTime=start_time)
 
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        slave.instantiate(loggingOn=logging_on, logMessage=fmi3_logger(sink))  # fmpy keeps it
+        return lambda: None
+
 
 class FmuInstance:
     """One instance of a loaded FMU (FMI 2.0 or 3.0), with name-based access to its
-    variables."""
+    variables. Its log messages go to ``sink`` (default: the ``cosim.fmu`` logger, see
+    :mod:`cosim.fmu_log`); ``logger``: the FMU's debug logging on."""
 
-    def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False) -> None:
+    def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False,
+                 sink: Sink | None = None) -> None:
         self.fmu = fmu
         api_class = _Fmi3Api if fmu.model_description.fmiVersion == "3.0" else _Fmi2Api
         self.slave = fmu.slave(instance_name)
         try:
-            self.slave.instantiate(loggingOn=logger)
+            self._unroute = api_class.instantiate(self.slave, sink or log_sink(instance_name),
+                                                  logger)
         except BaseException:
             fmu.release()
             raise
@@ -453,6 +479,7 @@ class FmuInstance:
         try:
             getattr(self.slave, f"{self._api.prefix}FreeInstance")(self.slave.component)
         finally:
+            self._unroute()
             self.fmu.release()
 
 

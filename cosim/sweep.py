@@ -55,7 +55,7 @@ from cosim.fmu import FmuError
 from cosim.master import FmuCache, check_connection, resolve_controller
 from cosim.paths import fmu_dir
 from cosim.scenario import ScenarioError
-from cosim.sweep_case import DONE, CaseOutcome, CaseTask, run_case
+from cosim.sweep_case import DONE, LOGGER, CaseOutcome, CaseTask, run_case
 from cosim.sweep_spec import Case, SweepError, SweepSpec
 from cosim.sweep_store import (
     TAIL,
@@ -130,7 +130,9 @@ class FileSet:
 class FileShipper(WorkerPlugin):
     """Writes the sweep's files into the worker's local directory when the worker starts (or
     joins); tasks find them by file id in :attr:`paths`, and load the FMUs through
-    :attr:`cache`, the worker's own (made at setup, cleaned up at teardown)."""
+    :attr:`cache`, the worker's own (made at setup, cleaned up at teardown). While it is set
+    up, the package's log records on the worker go to the cases' rows only (``warnings``,
+    ``first_warning``: :class:`cosim.sweep_case.CaseLog`), not to the worker's output."""
 
     def __init__(self, files: dict[str, tuple[str, bytes]], name: str) -> None:
         self.name = name
@@ -146,8 +148,10 @@ class FileShipper(WorkerPlugin):
                 write_bytes_atomic(data, path)
             self.paths[fid] = path
         self.cache = FmuCache(validate=False)  # validated on the client
+        logging.getLogger(LOGGER).propagate = False
 
     def teardown(self, worker: Any) -> None:
+        logging.getLogger(LOGGER).propagate = True
         if self.cache is not None:
             self.cache.cleanup()
 

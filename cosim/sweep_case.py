@@ -22,11 +22,14 @@ and phase and for ``all``; plus these):
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import io
+import logging
 import math
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,6 +52,8 @@ STATUSES = ("ok", "not_reached", "failed", "invalid", "lost")
 DONE = frozenset({"ok", "not_reached", "failed", "invalid"})
 DERIVED = ("E_abs_ratio", "tau_sq_ratio", "phase1_below_fraction", "arm2_approach_m")
 _NOT_METRICS = {"run", "phase"}
+#: the package's logger, the parent of the master's and the FMUs' (cosim.fmu)
+LOGGER = "cosim"
 _WHEELS = ("x", "y", "z")
 #: the columns :func:`cosim.report.arm2_motion` reads
 _ARM2 = [f"{v}[{i}]" for v in ("hand1.r", "hand2.r", "grasp2.r") for i in (1, 2, 3)]
@@ -69,6 +74,35 @@ class CaseTask:
     reach_tolerance: float | None = 1e-3      # m; None: no reach check
     keep_series: bool = False
     output_every: int = 10                    # rows of the kept series: every n-th step
+
+
+class CaseLog(logging.Handler):
+    """The warnings (and worse) logged while a case runs, by the FMUs (:mod:`cosim.fmu_log`)
+    and the master, in the thread that runs it: its row's ``warnings`` (how many) and
+    ``first_warning``."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.thread = threading.get_ident()
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.thread == self.thread:
+            self.messages.append(record.getMessage())
+
+    @contextlib.contextmanager
+    def attached(self) -> Iterator[CaseLog]:
+        logger = logging.getLogger(LOGGER)
+        logger.addHandler(self)
+        try:
+            yield self
+        finally:
+            logger.removeHandler(self)
+
+    def columns(self) -> dict[str, Any]:
+        first = self.messages[0] if self.messages else ""
+        return {"warnings": len(self.messages),
+                "first_warning": first if len(first) <= 500 else first[:497] + "..."}
 
 
 @dataclass
@@ -152,6 +186,13 @@ def run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache | None =
     if cache is None:
         with FmuCache(validate=False) as own:
             return run_case(task, files, own)
+    with CaseLog().attached() as said:
+        out = _run_case(task, files, cache)
+    out.row.update(said.columns())
+    return out
+
+
+def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache) -> CaseOutcome:
     t0 = time.perf_counter()
     loads = cache.loads
     robot = files[task.robot]

@@ -50,13 +50,15 @@ def tight(write_scenario: ScenarioWriter, tmp_path_factory: pytest.TempPathFacto
     return ["--scenario", str(scn), "--plant", str(plant), "--controller", str(ctrl)]
 
 
-def _run(options: list[str], out: Path, caplog: pytest.LogCaptureFixture) -> list[str]:
-    """``cosim run`` in process; the warnings about the limits it logged."""
+def _run(options: list[str], out: Path, caplog: pytest.LogCaptureFixture,
+         logger: str = "cosim.summary") -> list[str]:
+    """``cosim run`` in process; the warnings about the limits it logged to ``logger`` (the
+    master's summary; the controllers' go to cosim.fmu)."""
     caplog.clear()
     with caplog.at_level(logging.WARNING):
         assert main(["run", "--out", str(out), *ARGS, *options]) == 0
-    return [r.getMessage() for r in caplog.records if "URDF effort limit" in r.getMessage()
-            or "URDF velocity limit" in r.getMessage()]
+    return [r.getMessage() for r in caplog.records if r.name == logger and (
+        "URDF effort limit" in r.getMessage() or "URDF velocity limit" in r.getMessage())]
 
 
 def test_the_plants_limits_are_those_of_its_urdf() -> None:
@@ -93,6 +95,10 @@ def test_a_run_beyond_the_limits_says_so_in_the_summary_and_once_in_the_log(
     assert f"URDF effort limit ({summary['max_effort_ratio'].iloc[0] * EFFORT:.4g} N.m > " \
            f"{EFFORT:g} N.m at t=" in line
     assert "the joint rate of arm" in line and f"> {VELOCITY:g} rad/s at t=" in line
+    # the controller warned once per kind, when it first happened (its FMU log message)
+    said = [r.getMessage() for r in caplog.records if r.name == "cosim.fmu"]
+    assert len(said) == 2 and all(m.startswith("controller1: t=") for m in said), said
+    assert "exceeds its URDF effort limit" in said[0] and "velocity limit" in said[1]
     assert "summary.md" in {p.name for p in (tmp_path / "results").iterdir()}
     assert "max_effort_ratio" in (tmp_path / "results" / "summary.md").read_text()
 

@@ -181,15 +181,18 @@ def test_a_state_carries_its_method_into_another_instance(plant_fmu: Path) -> No
 
 
 def test_an_unknown_method_is_refused_with_the_list(plant_fmu: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+                                                    caplog: pytest.LogCaptureFixture) -> None:
+    """The FMU's error message reaches Python's logging (cosim.fmu, the instance named)."""
     fmu = load_fmu(plant_fmu)
     inst = FmuInstance(fmu, "plant")
     try:
         with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
             inst.initialize(parameters={"solver.method": "RK4"})
     finally:
-        inst.slave.freeInstance()
+        inst.close(terminate=False)
         fmu.cleanup()
-    out = capsys.readouterr().out
-    assert "solver.method 'RK4' is none of: BS3 (" in out
+    errors = [r for r in caplog.records if r.name == "cosim.fmu" and r.levelname == "ERROR"]
+    assert len(errors) == 1
+    out = errors[0].getMessage()
+    assert out.startswith("plant: solver.method 'RK4' is none of: BS3 (")
     assert all(f"{m} (" in out for m in [*ERK_RHS, "CVODE"])

@@ -120,7 +120,8 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, obje
                  "--local-directory", str(remote / f"w{k}")],
                 cwd=remote / "cwd", env=env, stdout=logs[k], stderr=subprocess.STDOUT,
                 start_new_session=True))
-        yield {"address": address, "remote": remote}
+        yield {"address": address, "remote": remote,
+               "worker_logs": [tmp / f"worker{k}.log" for k in (1, 2)]}
     finally:
         _stop(procs)
         for f in logs:
@@ -236,6 +237,14 @@ def test_a_failing_case_is_a_row_and_the_others_finish(cluster: dict[str, object
     assert "coordinated:" in by.loc["gains-0003", "reason"]
     assert np.isnan(by.loc["gains-0003", "E_abs_ratio"])
     assert "target.mass must be positive" in by.loc["heavy-0001", "reason"]
+    # what the FMUs and the master warned of (these 0.25 s reaches exceed the effort limits)
+    # is in the rows, not in the workers' output; a case that never ran has none
+    ran = by.iloc[:4]
+    assert (ran["warnings"] >= 1).all()
+    assert ran["first_warning"].str.contains("exceeds its URDF effort limit").all()
+    assert np.isnan(by.loc["heavy-0001", "warnings"])
+    logs = "".join(p.read_text() for p in cluster["worker_logs"])  # type: ignore[attr-defined]
+    assert "URDF" not in logs and "Traceback" not in logs
     assert json.loads((tmp_path / "out" / "manifest.json").read_text())["cases"] == {
         "ok": 2, "failed": 2, "invalid": 1, "pending": 0, "total": 5}
 
