@@ -630,7 +630,10 @@ class Recorder:
             [((n_rows, len(self.columns)), np.dtype(np.float64)),
              ((n_rows, len(self.booleans)), plant.bool_dtype)],
             f"the result table ({n_rows} rows x {len(self.columns)} columns)")
-        self.data[...] = np.nan
+        # a committed row's time, phase, grasp and plant outputs are all written by then (a
+        # table's memory may be a previous table's: TablePool); its torques and diagnostics
+        # are NaN where nothing was read (the last row, other controllers' diagnostics)
+        self.data[:, self._tau0:] = np.nan
         self.bools[...] = 0
         self.row = 0  # rows committed
 
@@ -783,7 +786,8 @@ class _OrderedPeriod:
     @classmethod
     def prepare(cls, sim: _Simulation, link: _Link) -> _OrderedPeriod | None:
         """The calls, or None where the layout does not allow them (a controller's diagnostics
-        not in adjacent columns): then the periods go one by one."""
+        not in adjacent columns, torques not set as one vector from the controller's get):
+        then the periods go one by one."""
         rec, plant, ctrl = sim.rec, sim.plant, link.ctrl
         dcols = link.dcols.tolist()
         if dcols and dcols != list(range(dcols[0], dcols[0] + len(dcols))):
@@ -791,17 +795,19 @@ class _OrderedPeriod:
         pp = cls(link)
         pp.calls.append(plant.get_call(sim.pout, pp._row_pointer(rec, 3)))
         tau_ptr = pp._row_pointer(rec, rec.torque_column)
-        diagnostics_read = not dcols
+        diagnostics_read, torques_read = not dcols, False
         for src, svec, dst, dvec in link.hops:
             if dst is plant and list(dvec.names) == rec.torques:
                 with_diag = not diagnostics_read and dcols[0] == rec.torque_column + link.ntau
                 pp.calls.append(src.get_call(link.cout if with_diag else svec, tau_ptr))
                 pp.calls.append(dst.set_call(dvec, tau_ptr))
-                diagnostics_read = diagnostics_read or with_diag
+                diagnostics_read, torques_read = diagnostics_read or with_diag, True
             else:
                 shared = (ctypes.c_double * len(svec.names))()
                 pp.calls.append(src.get_call(svec, ctypes.cast(shared, ctypes.c_void_p)))
                 pp.calls.append(dst.set_call(dvec, ctypes.cast(shared, ctypes.c_void_p)))
+        if not torques_read:  # the torques reach the plant otherwise: recorded one by one
+            return None
         if not diagnostics_read:
             diag = ctrl.real_vector(link.cout.names[link.ntau:])
             pp.calls.append(ctrl.get_call(diag, pp._row_pointer(rec, dcols[0])))
@@ -983,7 +989,7 @@ class _Simulation:
         calls (ctypes included) is the FMU time, the rest the master's."""
         rec, h, pc = self.rec, self.h, time.perf_counter
         row, t, fmu, k = rec.row, self.t, 0.0, 0
-        data, t_arg = rec.data, pp.t_arg
+        times, t_arg = rec.data[:, 0], pp.t_arg   # the time column (a 1-D view: cheaper)
         moving = [(ptr, address + row * stride, stride) for ptr, address, stride in pp.moving]
         calls = [(c.fn, c.args, c) for c in pp.calls]
         ctrl, plant = pp.ctrl_step, pp.plant_step
@@ -992,7 +998,7 @@ class _Simulation:
             for k in range(plan.steps):
                 for ptr, address, stride in moving:
                     ptr.value = address + k * stride
-                data[row + k, 0] = t
+                times[row + k] = t
                 t_arg.value = t
                 t0 = pc()
                 for fn, args, call in calls:

@@ -135,13 +135,18 @@ def test_instances_share_the_loaded_binary_until_the_last_one_after_cleanup(
 def test_a_finished_runs_table_memory_goes_to_the_next_run_without_the_collector(
         short: scenario.Scenario) -> None:
     """No reference cycle keeps a run's objects alive: with the garbage collector off, the
-    cache's table pool gets its memory back as soon as the result is dropped."""
+    cache's table pool gets its memory back as soon as the result is dropped. The next run's
+    table is the same bits though the memory still holds (here: poisoned) old values: every
+    cell of a committed row is written, or NaN where nothing was read."""
     gc.disable()
     try:
         with master.FmuCache(validate=False) as cache:
             res = master.run(short, "coordinated", progress=False, cache=cache)
             first = res.table.copy()
             del res
+            for buf in cache.table_pool._kept:
+                buf[...] = 0x7F                     # doubles of about 1.4e306
+            del buf                                 # (a reference keeps a buffer in use)
             again = master.run(short, "coordinated", progress=False, cache=cache)
             assert cache.table_pool.reused == 2     # the float table and the Boolean one
             pd.testing.assert_frame_equal(again.table, first, check_exact=True)
