@@ -34,7 +34,7 @@ import numpy as np
 from fmpy.model_description import ScalarVariable
 
 from cosim.fmu import FmuError, FmuInstance, LoadedFmu
-from cosim.fmu_log import ERROR
+from cosim.fmu_log import ERRORS
 from cosim.robot import read_urdf
 from cosim.scenario import Phase
 from cosim.tables import LIMIT_VARIABLE, nearest_folder
@@ -241,7 +241,7 @@ def _rejected(what: str, messages: list[tuple[int, str]], e: Exception) -> FmuEr
     """The error of an FMU that refused a call: its logged errors (else all it logged, else
     the exception)."""
     said = [(status, m.strip()) for status, m in messages if m.strip()]
-    errors = [m for status, m in said if status >= ERROR] or [m for _, m in said]
+    errors = [m for status, m in said if status in ERRORS] or [m for _, m in said]
     return FmuError(f"{what}: {'; '.join(errors) if errors else e}")
 
 

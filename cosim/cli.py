@@ -298,7 +298,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 130
     counts = table["status"].value_counts().to_dict()
     warned = int((table["warnings"].fillna(0) > 0).sum()) if "warnings" in table else 0
-    note = (f"; {warned} logged warnings (columns warnings, first_warning)" if warned else "")
+    note = (f"; {warned} of them logged warnings (columns warnings, first_warning)"
+            if warned else "")
     print(f"{spec.name}: {len(table)} cases ({', '.join(f'{n} {s}' for s, n in counts.items())})"
           f" in {time.perf_counter() - t0:.1f} s -> {out / 'cases.parquet'}{note}")
     return 0

@@ -114,6 +114,9 @@ class LoadedFmu:
             slave = copy.copy(self._library)
             self._live += 1
         slave.instanceName = instance_name
+        # fmpy's own freeInstance would unload the binary the instances share: free the
+        # instance only (the binary stays until cleanup and the last release)
+        slave.freeLibrary = _keep_library
         return slave
 
     def release(self) -> None:
@@ -140,6 +143,10 @@ class LoadedFmu:
             return None
         library, self._library = self._library, None
         return library
+
+
+def _keep_library() -> None:
+    """A copied slave's freeLibrary: the binary belongs to its LoadedFmu."""
 
 
 # FMI 3.0 type names -> the FMI 2.0 names the master checks connections with (Real, Integer).
@@ -342,6 +349,7 @@ class FmuInstance:
         self._component = self.slave.component
         self._api: _FmiApi = api_class(self.slave)
         self._component_arg = ctypes.c_void_p(self._component)
+        self._closed = False
         self.time = 0.0
 
     # ---- lookup -------------------------------------------------------------------------------
@@ -469,7 +477,10 @@ class FmuInstance:
     def close(self, terminate: bool = True) -> None:
         """Terminate (``terminate``) and free the instance. After a call failed, the instance
         may be in the Error state, where terminate is illegal: give ``terminate=False`` to only
-        free it (legal in every state)."""
+        free it (legal in every state). Closing a closed instance does nothing."""
+        if self._closed:
+            return
+        self._closed = True
         if terminate:
             try:
                 self.slave.terminate()

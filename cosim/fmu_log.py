@@ -13,7 +13,10 @@ cannot receive: fmpy's native proxy formats the message and calls one Python fun
 the FMI 2.0 instances of the process, so each instance's callbacks carry a number of its own
 as their ``componentEnvironment``, which :class:`_Fmi2Routes` maps to the instance's sink. A
 message with a number it does not know (an instance that fmpy made with its own callbacks) is
-printed as fmpy prints it.
+printed as fmpy prints it. The proxy holds one Python function for the whole process: code
+that gives fmpy's proxy another one later (``fmpy.simulate_fmu(logger=...)``) takes the FMI 2.0
+messages of these instances too. Where fmpy has no proxy library for the platform, FMI 2.0
+instances get fmpy's own callbacks, which print.
 """
 
 from __future__ import annotations
@@ -33,8 +36,8 @@ LOG = logging.getLogger("cosim.fmu")
 LEVELS = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL,
           logging.INFO)
 _LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
-#: FMI's status of an error (Error and Fatal are at least this)
-ERROR = 3
+#: FMI's statuses of an error
+ERRORS = (3, 4)
 
 Sink = Callable[[int, str], None]
 
@@ -60,25 +63,31 @@ class _Fmi2Routes:
         self._lock = threading.Lock()
         self._python = fmi2CallbackLoggerTYPE(self._log)
         self._proxy: Any = None  # fmpy's native proxy, once it calls self._python
+        self._no_proxy = False   # fmpy has none for this platform
 
     def callbacks(self, sink: Sink) -> tuple[fmi2CallbackFunctions, int]:
         """Callbacks for a new instance whose messages go to ``sink``, and their number (give
-        it back with :meth:`release` once the instance is freed)."""
+        it back with :meth:`release` once the instance is freed; 0: fmpy's own callbacks,
+        which print, where fmpy has no proxy)."""
         cb = fmi2CallbackFunctions()
         cb.allocateMemory = defaultCallbacks.allocateMemory
         cb.freeMemory = defaultCallbacks.freeMemory
         with self._lock:
+            if self._proxy is None and not self._no_proxy:
+                try:
+                    from fmpy.logging import addLoggerProxy  # fmpy's native library
+                except Exception:  # noqa: BLE001 - no library for this platform: fmpy prints
+                    self._no_proxy = True
+                else:
+                    cb.logger = self._python
+                    addLoggerProxy(byref(cb))  # the proxy now calls self._python
+                    self._proxy = cb.logger
+            if self._no_proxy:
+                return defaultCallbacks, 0
             number = next(self._numbers)
             self._sinks[number] = sink
             cb.componentEnvironment = number
-            if self._proxy is None:
-                from fmpy.logging import addLoggerProxy  # fmpy's native library
-
-                cb.logger = self._python
-                addLoggerProxy(byref(cb))  # the proxy now calls self._python
-                self._proxy = cb.logger
-            else:
-                cb.logger = self._proxy
+            cb.logger = self._proxy
         return cb, number
 
     def release(self, number: int) -> None:

@@ -153,9 +153,28 @@ class RunResult:
     steps: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
     loop_time: float = 0.0   # the step loops' wall time: fmu_time + the master's own work
-    #: the table's numbers as one float array (rows x columns of ``table``, the phase column
-    #: as float): the array the master's table is a view of; None for a table made otherwise
-    values: np.ndarray | None = field(default=None, repr=False)
+    #: see :attr:`values` (kept with the frame object it belongs to)
+    _values: tuple[int, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def values(self) -> np.ndarray | None:
+        """The table's numbers as one float array (rows x columns of ``table``, the phase
+        column as float): the array the master's table is a view of, while ``table`` is that
+        frame (None once the table is replaced, e.g. by ``dataclasses.replace``, for a table
+        made otherwise, and after pickling, which sends the frame alone). Do not change the
+        master's frame in place if you read this."""
+        if self._values is None or self._values[0] != id(self.table):
+            return None
+        return self._values[1]
+
+    def keep_values(self, values: np.ndarray) -> None:
+        """Record the array ``table`` is a view of (:attr:`values`)."""
+        if values.shape != self.table.shape:
+            raise ValueError(f"values {values.shape} are not the table's {self.table.shape}")
+        self._values = (id(self.table), values)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_values": None}
 
     @property
     def overhead_per_step(self) -> float:
@@ -889,8 +908,8 @@ class _Simulation:
             result.loop_time = self.loop_time
             result.steps = sum(r.steps for r in self.records)
             result.table = rec.table()
-            result.values = rec.data[:rec.row]
             result.table["phase"] = result.table["phase"].astype(int)
+            result.keep_values(rec.data[:rec.row])
         return result
 
     def _failure(self, e: BaseException) -> RunError:

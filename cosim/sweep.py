@@ -148,12 +148,30 @@ class FileShipper(WorkerPlugin):
                 write_bytes_atomic(data, path)
             self.paths[fid] = path
         self.cache = FmuCache(validate=False)  # validated on the client
-        logging.getLogger(LOGGER).propagate = False
+        _quiet(+1)
 
     def teardown(self, worker: Any) -> None:
-        logging.getLogger(LOGGER).propagate = True
+        _quiet(-1)
         if self.cache is not None:
             self.cache.cleanup()
+
+
+_QUIET = {"plugins": 0, "propagate": True}   # the process's plugins set up, what they changed
+_QUIET_LOCK = threading.Lock()
+
+
+def _quiet(change: int) -> None:
+    """While a plugin is set up in this process, the package's records do not propagate to
+    the process's root handlers (the cases' CaseLog keeps them); the last teardown restores
+    the logger as it was."""
+    logger = logging.getLogger(LOGGER)
+    with _QUIET_LOCK:
+        if change > 0 and _QUIET["plugins"] == 0:
+            _QUIET["propagate"] = logger.propagate
+            logger.propagate = False
+        _QUIET["plugins"] = max(0, _QUIET["plugins"] + change)
+        if change < 0 and _QUIET["plugins"] == 0:
+            logger.propagate = bool(_QUIET["propagate"])
 
 
 def run_on_worker(task: CaseTask, plugin: str) -> CaseOutcome:

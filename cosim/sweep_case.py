@@ -85,10 +85,17 @@ class CaseLog(logging.Handler):
         super().__init__(logging.WARNING)
         self.thread = threading.get_ident()
         self.messages: list[str] = []
+        self.levels: list[int] = []
 
     def emit(self, record: logging.LogRecord) -> None:
         if record.thread == self.thread:
             self.messages.append(record.getMessage())
+            self.levels.append(record.levelno)
+
+    def errors_since(self, k: int) -> list[str]:
+        """The errors logged after the first k messages (an FMU's account of a failure)."""
+        return [m for m, lv in zip(self.messages[k:], self.levels[k:], strict=True)
+                if lv >= logging.ERROR]
 
     @contextlib.contextmanager
     def attached(self) -> Iterator[CaseLog]:
@@ -187,12 +194,13 @@ def run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache | None =
         with FmuCache(validate=False) as own:
             return run_case(task, files, own)
     with CaseLog().attached() as said:
-        out = _run_case(task, files, cache)
+        out = _run_case(task, files, cache, said)
     out.row.update(said.columns())
     return out
 
 
-def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache) -> CaseOutcome:
+def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache,
+              said: CaseLog) -> CaseOutcome:
     t0 = time.perf_counter()
     loads = cache.loads
     robot = files[task.robot]
@@ -205,12 +213,14 @@ def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache) -> Cas
     run_wall = fmu_time = 0.0
     for run in task.runs:
         controllers = {i: files[f] for i, f in task.controllers[run].items()}
+        mark = len(said.messages)
         try:
             res = master.run(scn, run, plant_fmu=files[task.plant], controllers=controllers,
                              phase_parameters=task.phase_parameters.get(run, {}),
                              progress=False, cache=cache)
         except RunError as e:
-            errors.append(f"{run}: {e}")
+            logged = said.errors_since(mark)  # e.g. the plant's integrator on why it stopped
+            errors.append(f"{run}: {e}" + (f" ({'; '.join(logged[:2])})" if logged else ""))
             if task.keep_series and len(e.result.table):
                 series[f"{run}.failed"] = _series(e.result, task.output_every)
             continue

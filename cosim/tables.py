@@ -101,6 +101,8 @@ class TablePool:
     def array(self, shape: tuple[int, int], dtype: np.dtype) -> np.ndarray:
         """An uninitialised array of this shape and type."""
         nbytes = _nbytes(shape, dtype)
+        if nbytes == 0:
+            return np.empty(shape, dtype)
         with self._lock:
             fits = [i for i in range(len(self._kept))
                     if self._kept[i].nbytes >= nbytes and self._free(i)]
@@ -109,10 +111,11 @@ class TablePool:
                 buf = self._kept[min(fits, key=lambda i: self._kept[i].nbytes)]
             else:
                 limit = self.max_bytes if self.max_bytes is not None else memory_limit() // 4
-                self._make_room(nbytes, limit)
-                buf = np.empty(max(nbytes, 1), dtype=np.uint8)
-                if len(self._kept) < self.buffers and self._bytes() + buf.nbytes <= limit:
-                    self._kept.append(buf)
+                buf = np.empty(nbytes, dtype=np.uint8)
+                if nbytes <= limit:  # else not kept, and the kept ones stay
+                    self._make_room(nbytes, limit)
+                    if len(self._kept) < self.buffers and self._bytes() + nbytes <= limit:
+                        self._kept.append(buf)
             return buf[:nbytes].view(dtype).reshape(shape)
 
     def _bytes(self) -> int:

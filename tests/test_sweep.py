@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import shutil
 import signal
@@ -243,6 +244,10 @@ def test_a_failing_case_is_a_row_and_the_others_finish(cluster: dict[str, object
     assert (ran["warnings"] >= 1).all()
     assert ran["first_warning"].str.contains("exceeds its URDF effort limit").all()
     assert np.isnan(by.loc["heavy-0001", "warnings"])
+    # a failed run's reason ends with what the FMU said (ARKODE gave up on the diverging step)
+    assert " (plant: " in by.loc["gains-0003", "reason"]
+    assert "ARKODE" in by.loc["gains-0003", "reason"]
+    # (fmpy printed the FMUs' messages to the workers' stdout)
     logs = "".join(p.read_text() for p in cluster["worker_logs"])  # type: ignore[attr-defined]
     assert "URDF" not in logs and "Traceback" not in logs
     assert json.loads((tmp_path / "out" / "manifest.json").read_text())["cases"] == {
@@ -285,14 +290,19 @@ def test_the_file_shipper_owns_the_workers_cache(tmp_path: Path) -> None:
     plant = fmu_dir() / "space_robot_plant.fmu"
     shipper = FileShipper({"p": (plant.name, plant.read_bytes())}, "test")
     worker = SimpleNamespace(local_directory=str(tmp_path / "worker"))
+    cosim_log = logging.getLogger("cosim")
     shipper.setup(worker)
-    assert shipper.paths["p"].read_bytes() == plant.read_bytes()
-    assert shipper.cache is not None
-    loaded = shipper.cache.get(shipper.paths["p"])
-    assert shipper.cache.get(shipper.paths["p"]) is loaded and shipper.cache.loads == 1
-    assert loaded.unzip_dir.is_dir()
-    shipper.teardown(worker)
+    try:
+        assert shipper.paths["p"].read_bytes() == plant.read_bytes()
+        assert shipper.cache is not None
+        loaded = shipper.cache.get(shipper.paths["p"])
+        assert shipper.cache.get(shipper.paths["p"]) is loaded and shipper.cache.loads == 1
+        assert loaded.unzip_dir.is_dir()
+        assert not cosim_log.propagate  # the worker's records go to the cases' rows only
+    finally:
+        shipper.teardown(worker)
     assert not loaded.unzip_dir.exists() and len(shipper.cache) == 0
+    assert cosim_log.propagate
 
 
 def test_a_rebuilt_fmu_changes_the_key_and_its_case_runs_again(cluster: dict[str, object],

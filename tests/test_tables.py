@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import os
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -130,7 +131,9 @@ def test_the_table_on_disk_is_the_same_bits_and_its_summary_too(
     a, b = (summarize(r).drop(columns=TIMINGS) for r in (mem, disk))
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert mem.values is not None and len(mem.phases) == 2
-    frame_only = summarize(dataclasses.replace(mem, values=None)).drop(columns=TIMINGS)
+    other = dataclasses.replace(mem, table=mem.table.copy())   # not the master's frame
+    assert other.values is None and pickle.loads(pickle.dumps(mem)).values is None
+    frame_only = summarize(other).drop(columns=TIMINGS)
     pd.testing.assert_frame_equal(a, frame_only, check_exact=True)
     whole = summarize(dataclasses.replace(mem, phases=[])).drop(columns=TIMINGS)
     pd.testing.assert_frame_equal(a.iloc[[-1]].reset_index(drop=True), whole, check_exact=True)
@@ -147,8 +150,13 @@ def test_the_table_pool_reuses_only_free_memory_within_its_bounds() -> None:
     del frame
     c = pool.array((50, 4), np.dtype(np.int32))             # fits in the first, free again
     assert pool.reused == 1 and c.shape == (50, 4) and c.dtype == np.int32
-    big = pool.array((1000, 5), np.dtype(np.float64))       # beyond max_bytes: not kept
-    assert len(pool) == 2 and big.shape == (1000, 5)
+    del c
+    big = pool.array((1000, 5), np.dtype(np.float64))       # beyond max_bytes: not kept,
+    assert len(pool) == 2 and big.shape == (1000, 5)        # and the free one stays
+    empty = pool.array((0, 3), np.dtype(np.int32))          # nothing to pool
+    assert empty.shape == (0, 3) and pool.reused == 1
+    c = pool.array((50, 4), np.dtype(np.int32))
+    assert pool.reused == 2
     del b, c
     pool.array((200, 5), np.dtype(np.float64))              # 8000 bytes: room made for it
     assert len(pool) == 1 and pool._bytes() == 8000
