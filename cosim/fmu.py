@@ -10,9 +10,11 @@ table), which converts and allocates nothing when it is made.
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import shutil
 import tempfile
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +25,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 from fmpy.model_description import ModelDescription, ScalarVariable
+
+from cosim.fmu_log import FMI2_ROUTES, Sink, fmi3_logger, log_sink
 
 
 class FmuError(RuntimeError):
@@ -82,14 +86,67 @@ class LoadedFmu:
     variables: dict[str, ScalarVariable]
     #: facts derived from the unzipped files, computed once per load (e.g. the joint limits)
     memo: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: the fmpy slave object that loaded the binary; every instance's slave is a copy of it
+    _library: Any = field(default=None, repr=False, compare=False)
+    _live: int = field(default=0, repr=False, compare=False)      # instances not yet freed
+    _removed: bool = field(default=False, repr=False, compare=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def names(self, causality: str, type_: str | None = "Real") -> list[str]:
         """Names of the variables of a causality (and type; None: any), in description order."""
         return [v.name for v in self.model_description.modelVariables
                 if v.causality == causality and (type_ is None or v.type == type_)]
 
+    def slave(self, instance_name: str) -> Any:
+        """An fmpy slave object (FMU2Slave, FMU3Slave) for a new instance of this FMU. fmpy
+        loads the binary and looks up its functions for every object it makes; here that is
+        done once per loaded FMU, and each instance's object is a copy sharing them. Give it
+        back with :meth:`release` when its instance is freed."""
+        with self._lock:
+            if self._removed:
+                raise FmuError(f"{self.path.name}: its unzip folder was removed")
+            if self._library is None:
+                md = self.model_description
+                api = _Fmi3Api if md.fmiVersion == "3.0" else _Fmi2Api
+                self._library = api.slave_class(
+                    guid=md.guid, unzipDirectory=str(self.unzip_dir),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="")
+            slave = copy.copy(self._library)
+            self._live += 1
+        slave.instanceName = instance_name
+        # fmpy's own freeInstance would unload the binary the instances share: free the
+        # instance only (the binary stays until cleanup and the last release)
+        slave.freeLibrary = _keep_library
+        return slave
+
+    def release(self) -> None:
+        """An instance made from :meth:`slave` is freed (the last one after :meth:`cleanup`
+        unloads the binary)."""
+        with self._lock:
+            self._live -= 1
+            library = self._unload()
+        if library is not None:
+            library.freeLibrary()
+
     def cleanup(self) -> None:
+        """Remove the unzip folder, and unload the binary once no instance is left."""
+        with self._lock:
+            self._removed = True
+            library = self._unload()
+        if library is not None:
+            library.freeLibrary()
         shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def _unload(self) -> Any:
+        """The library to unload now (under the lock), if any."""
+        if not self._removed or self._live or self._library is None:
+            return None
+        library, self._library = self._library, None
+        return library
+
+
+def _keep_library() -> None:
+    """A copied slave's freeLibrary: the binary belongs to its LoadedFmu."""
 
 
 # FMI 3.0 type names -> the FMI 2.0 names the master checks connections with (Real, Integer).
@@ -186,6 +243,12 @@ class _FmiApi:
         """From Instantiated to Initialization Mode, the parameters set on the way."""
         raise NotImplementedError
 
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        """Instantiate with the FMU's messages going to ``sink``; returns what to call once
+        the instance is freed."""
+        raise NotImplementedError
+
 
 class _Fmi2Api(_FmiApi):
     prefix = "fmi2"
@@ -211,6 +274,16 @@ class _Fmi2Api(_FmiApi):
         slave.setupExperiment(startTime=start_time)
         set_parameters()
         slave.enterInitializationMode()
+
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        callbacks, number = FMI2_ROUTES.callbacks(sink)
+        try:
+            slave.instantiate(callbacks=callbacks, loggingOn=logging_on)  # fmpy keeps them
+        except BaseException:
+            FMI2_ROUTES.release(number)
+            raise
+        return lambda: FMI2_ROUTES.release(number)
 
 
 class _Fmi3Api(_FmiApi):
@@ -251,25 +324,32 @@ class _Fmi3Api(_FmiApi):
         set_parameters()
         slave.enterInitializationMode(startTime=start_time)
 
+    @staticmethod
+    def instantiate(slave: Any, sink: Sink, logging_on: bool) -> Callable[[], None]:
+        slave.instantiate(loggingOn=logging_on, logMessage=fmi3_logger(sink))  # fmpy keeps it
+        return lambda: None
+
 
 class FmuInstance:
     """One instance of a loaded FMU (FMI 2.0 or 3.0), with name-based access to its
-    variables."""
+    variables. Its log messages go to ``sink`` (default: the ``cosim.fmu`` logger, see
+    :mod:`cosim.fmu_log`); ``logger``: the FMU's debug logging on."""
 
-    def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False) -> None:
+    def __init__(self, fmu: LoadedFmu, instance_name: str, logger: bool = False,
+                 sink: Sink | None = None) -> None:
         self.fmu = fmu
-        md = fmu.model_description
-        api_class = _Fmi3Api if md.fmiVersion == "3.0" else _Fmi2Api
-        self.slave = api_class.slave_class(
-            guid=md.guid,
-            unzipDirectory=str(fmu.unzip_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self.slave.instantiate(loggingOn=logger)
+        api_class = _Fmi3Api if fmu.model_description.fmiVersion == "3.0" else _Fmi2Api
+        self.slave = fmu.slave(instance_name)
+        try:
+            self._unroute = api_class.instantiate(self.slave, sink or log_sink(instance_name),
+                                                  logger)
+        except BaseException:
+            fmu.release()
+            raise
         self._component = self.slave.component
         self._api: _FmiApi = api_class(self.slave)
         self._component_arg = ctypes.c_void_p(self._component)
+        self._closed = False
         self.time = 0.0
 
     # ---- lookup -------------------------------------------------------------------------------
@@ -397,13 +477,21 @@ class FmuInstance:
     def close(self, terminate: bool = True) -> None:
         """Terminate (``terminate``) and free the instance. After a call failed, the instance
         may be in the Error state, where terminate is illegal: give ``terminate=False`` to only
-        free it (legal in every state)."""
+        free it (legal in every state). Closing a closed instance does nothing."""
+        if self._closed:
+            return
+        self._closed = True
         if terminate:
             try:
                 self.slave.terminate()
             except Exception:  # noqa: BLE001 - an instance that cannot terminate is still freed
                 pass
-        self.slave.freeInstance()
+        # the instance only: the binary stays loaded for the FMU's next instances
+        try:
+            getattr(self.slave, f"{self._api.prefix}FreeInstance")(self.slave.component)
+        finally:
+            self._unroute()
+            self.fmu.release()
 
 
 #: how set_values converts a value for a variable of each type (other types: str)

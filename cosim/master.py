@@ -88,7 +88,7 @@ from cosim.fmu import (
 )
 from cosim.paths import fmu_dir
 from cosim.scenario import Phase, Scenario
-from cosim.tables import TableStorage
+from cosim.tables import TablePool, TableStorage
 from cosim.validation import validate_fmu
 
 log = logging.getLogger(__name__)
@@ -153,6 +153,28 @@ class RunResult:
     steps: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
     loop_time: float = 0.0   # the step loops' wall time: fmu_time + the master's own work
+    #: see :attr:`values` (kept with the frame object it belongs to)
+    _values: tuple[int, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def values(self) -> np.ndarray | None:
+        """The table's numbers as one float array (rows x columns of ``table``, the phase
+        column as float): the array the master's table is a view of, while ``table`` is that
+        frame (None once the table is replaced, e.g. by ``dataclasses.replace``, for a table
+        made otherwise, and after pickling, which sends the frame alone). Do not change the
+        master's frame in place if you read this."""
+        if self._values is None or self._values[0] != id(self.table):
+            return None
+        return self._values[1]
+
+    def keep_values(self, values: np.ndarray) -> None:
+        """Record the array ``table`` is a view of (:attr:`values`)."""
+        if values.shape != self.table.shape:
+            raise ValueError(f"values {values.shape} are not the table's {self.table.shape}")
+        self._values = (id(self.table), values)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_values": None}
 
     @property
     def overhead_per_step(self) -> float:
@@ -314,19 +336,23 @@ def _warn_without_feedthrough(ctrl: LoadedFmu, torques: list[str]) -> None:
 class FmuCache:
     """The loaded FMUs of a caller, by file: each file is unzipped, its model description read
     (and, with ``validate``, validated: once per file content, :mod:`cosim.validation`) once,
-    then reused by every run planned with the cache.
+    then reused by every run planned with the cache. The runs' in-memory tables take their
+    memory from the cache's :attr:`table_pool` (:class:`~cosim.tables.TablePool`): a table's
+    memory is reused by the next run once nothing refers to the table.
 
-    A :class:`~cosim.fmu.LoadedFmu` is only the file, its unzip folder and the parsed
-    description; it holds no library handle (fmpy loads the binary for each instance and unloads
-    it when the instance is freed), and nothing of a run changes it. So a run still gets FMU
-    instances of its own, and reusing the cache changes no result. A file that changes on disk
-    (another size or modification time) is loaded again. ``loads`` counts the files loaded.
-    Whoever makes the cache owns it: :meth:`cleanup` (or ``with FmuCache() as cache:``)
-    removes the unzip folders once no run needs them. Safe to share between threads."""
+    A :class:`~cosim.fmu.LoadedFmu` is the file, its unzip folder, the parsed description and,
+    from its first instance on, the loaded binary, which its instances share (the binaries
+    keep no global mutable state: an instance's data is its own); nothing of a run changes it.
+    So a run still gets FMU instances of its own, and reusing the cache changes no result. A
+    file that changes on disk (another size or modification time) is loaded again. ``loads``
+    counts the files loaded. Whoever makes the cache owns it: :meth:`cleanup` (or ``with
+    FmuCache() as cache:``) removes the unzip folders and unloads the binaries once no run
+    needs them. Safe to share between threads."""
 
     def __init__(self, validate: bool = True) -> None:
         self.validate = validate
         self.loads = 0
+        self.table_pool = TablePool()
         self._loaded: dict[Path, tuple[tuple[int, int], LoadedFmu]] = {}
         self._stale: list[LoadedFmu] = []  # replaced by a newer file: removed at cleanup
         self._lock = threading.Lock()
@@ -485,7 +511,8 @@ def plan(scenario: Scenario, run_name: str, cache: FmuCache, *,
         raise ValueError(f"unknown coupling '{coupling}'; one of {', '.join(COUPLINGS)}")
     plant_f, plans = _plan_run(scenario, run_name, cache, plant_fmu, controllers or {},
                                phase_parameters or {})
-    return PlannedRun(scenario, run_name, plant_f, plans, coupling)
+    return PlannedRun(scenario, run_name, plant_f, plans, coupling,
+                      TableStorage(pool=cache.table_pool))
 
 
 def run(
@@ -622,7 +649,10 @@ class Recorder:
             [((n_rows, len(self.columns)), np.dtype(np.float64)),
              ((n_rows, len(self.booleans)), plant.bool_dtype)],
             f"the result table ({n_rows} rows x {len(self.columns)} columns)")
-        self.data[...] = np.nan
+        # a committed row's time, phase, grasp and plant outputs are all written by then (a
+        # table's memory may be a previous table's: TablePool); its torques and diagnostics
+        # are NaN where nothing was read (the last row, other controllers' diagnostics)
+        self.data[:, self._tau0:] = np.nan
         self.bools[...] = 0
         self.row = 0  # rows committed
 
@@ -775,7 +805,8 @@ class _OrderedPeriod:
     @classmethod
     def prepare(cls, sim: _Simulation, link: _Link) -> _OrderedPeriod | None:
         """The calls, or None where the layout does not allow them (a controller's diagnostics
-        not in adjacent columns): then the periods go one by one."""
+        not in adjacent columns, torques not set as one vector from the controller's get):
+        then the periods go one by one."""
         rec, plant, ctrl = sim.rec, sim.plant, link.ctrl
         dcols = link.dcols.tolist()
         if dcols and dcols != list(range(dcols[0], dcols[0] + len(dcols))):
@@ -783,17 +814,19 @@ class _OrderedPeriod:
         pp = cls(link)
         pp.calls.append(plant.get_call(sim.pout, pp._row_pointer(rec, 3)))
         tau_ptr = pp._row_pointer(rec, rec.torque_column)
-        diagnostics_read = not dcols
+        diagnostics_read, torques_read = not dcols, False
         for src, svec, dst, dvec in link.hops:
             if dst is plant and list(dvec.names) == rec.torques:
                 with_diag = not diagnostics_read and dcols[0] == rec.torque_column + link.ntau
                 pp.calls.append(src.get_call(link.cout if with_diag else svec, tau_ptr))
                 pp.calls.append(dst.set_call(dvec, tau_ptr))
-                diagnostics_read = diagnostics_read or with_diag
+                diagnostics_read, torques_read = diagnostics_read or with_diag, True
             else:
                 shared = (ctypes.c_double * len(svec.names))()
                 pp.calls.append(src.get_call(svec, ctypes.cast(shared, ctypes.c_void_p)))
                 pp.calls.append(dst.set_call(dvec, ctypes.cast(shared, ctypes.c_void_p)))
+        if not torques_read:  # the torques reach the plant otherwise: recorded one by one
+            return None
         if not diagnostics_read:
             diag = ctrl.real_vector(link.cout.names[link.ntau:])
             pp.calls.append(ctrl.get_call(diag, pp._row_pointer(rec, dcols[0])))
@@ -839,9 +872,11 @@ class _Simulation:
         self.ctrl: FmuInstance | None = None
         self.bar = tqdm(total=sum(p.steps for p in plans), disable=not progress, desc=run_name,
                         unit="step", mininterval=0.5, leave=False)
-        self._period: Callable[[_Link, int, np.ndarray], None] = {
-            "dependency-ordered": self._period_ordered, "jacobi": self._period_jacobi,
-            "gauss-seidel": self._period_gauss_seidel}[coupling]
+        # the method's name, not the bound method: no reference cycle keeps a finished run's
+        # table alive until the garbage collector runs
+        self._period_name = {"dependency-ordered": "_period_ordered",
+                             "jacobi": "_period_jacobi",
+                             "gauss-seidel": "_period_gauss_seidel"}[coupling]
 
     def run(self) -> RunResult:
         rec, plant, result = self.rec, self.plant, self.result
@@ -874,6 +909,7 @@ class _Simulation:
             result.steps = sum(r.steps for r in self.records)
             result.table = rec.table()
             result.table["phase"] = result.table["phase"].astype(int)
+            result.keep_values(rec.data[:rec.row])
         return result
 
     def _failure(self, e: BaseException) -> RunError:
@@ -947,16 +983,17 @@ class _Simulation:
 
     def _periods(self, link: _Link, plan: PhasePlan, record: PhaseRecord,
                  until: Predicate | None) -> None:
-        """A phase's periods one by one through :attr:`_period` (any coupling, an ``until``
+        """A phase's periods one by one through :attr:`_period_name` (any coupling, an ``until``
         predicate)."""
         plant, rec = self.plant, self.rec
+        period: Callable[[_Link, int, np.ndarray], None] = getattr(self, self._period_name)
         for k in range(plan.steps):
             y = plant.get(self.pout)
             if until is not None and k > 0 and until(y):
                 record.end_reason = plan.phase.until or ""
                 break
             t0 = time.perf_counter()
-            self._period(link, plan.index, y)
+            period(link, plan.index, y)
             self._fmu_phase += time.perf_counter() - t0
             rec.commit()
             record.steps += 1
@@ -971,7 +1008,7 @@ class _Simulation:
         calls (ctypes included) is the FMU time, the rest the master's."""
         rec, h, pc = self.rec, self.h, time.perf_counter
         row, t, fmu, k = rec.row, self.t, 0.0, 0
-        data, t_arg = rec.data, pp.t_arg
+        times, t_arg = rec.data[:, 0], pp.t_arg   # the time column (a 1-D view: cheaper)
         moving = [(ptr, address + row * stride, stride) for ptr, address, stride in pp.moving]
         calls = [(c.fn, c.args, c) for c in pp.calls]
         ctrl, plant = pp.ctrl_step, pp.plant_step
@@ -980,7 +1017,7 @@ class _Simulation:
             for k in range(plan.steps):
                 for ptr, address, stride in moving:
                     ptr.value = address + k * stride
-                data[row + k, 0] = t
+                times[row + k] = t
                 t_arg.value = t
                 t0 = pc()
                 for fn, args, call in calls:

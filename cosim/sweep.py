@@ -55,7 +55,7 @@ from cosim.fmu import FmuError
 from cosim.master import FmuCache, check_connection, resolve_controller
 from cosim.paths import fmu_dir
 from cosim.scenario import ScenarioError
-from cosim.sweep_case import DONE, CaseOutcome, CaseTask, run_case
+from cosim.sweep_case import DONE, LOGGER, CaseOutcome, CaseTask, run_case
 from cosim.sweep_spec import Case, SweepError, SweepSpec
 from cosim.sweep_store import (
     TAIL,
@@ -130,7 +130,9 @@ class FileSet:
 class FileShipper(WorkerPlugin):
     """Writes the sweep's files into the worker's local directory when the worker starts (or
     joins); tasks find them by file id in :attr:`paths`, and load the FMUs through
-    :attr:`cache`, the worker's own (made at setup, cleaned up at teardown)."""
+    :attr:`cache`, the worker's own (made at setup, cleaned up at teardown). While it is set
+    up, the package's log records on the worker go to the cases' rows only (``warnings``,
+    ``first_warning``: :class:`cosim.sweep_case.CaseLog`), not to the worker's output."""
 
     def __init__(self, files: dict[str, tuple[str, bytes]], name: str) -> None:
         self.name = name
@@ -146,10 +148,30 @@ class FileShipper(WorkerPlugin):
                 write_bytes_atomic(data, path)
             self.paths[fid] = path
         self.cache = FmuCache(validate=False)  # validated on the client
+        _quiet(+1)
 
     def teardown(self, worker: Any) -> None:
+        _quiet(-1)
         if self.cache is not None:
             self.cache.cleanup()
+
+
+_QUIET = {"plugins": 0, "propagate": True}   # the process's plugins set up, what they changed
+_QUIET_LOCK = threading.Lock()
+
+
+def _quiet(change: int) -> None:
+    """While a plugin is set up in this process, the package's records do not propagate to
+    the process's root handlers (the cases' CaseLog keeps them); the last teardown restores
+    the logger as it was."""
+    logger = logging.getLogger(LOGGER)
+    with _QUIET_LOCK:
+        if change > 0 and _QUIET["plugins"] == 0:
+            _QUIET["propagate"] = logger.propagate
+            logger.propagate = False
+        _QUIET["plugins"] = max(0, _QUIET["plugins"] + change)
+        if change < 0 and _QUIET["plugins"] == 0:
+            logger.propagate = bool(_QUIET["propagate"])
 
 
 def run_on_worker(task: CaseTask, plugin: str) -> CaseOutcome:

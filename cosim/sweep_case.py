@@ -22,21 +22,26 @@ and phase and for ``all``; plus these):
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import io
+import logging
 import math
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from cosim import master
 from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
 from cosim.master import FmuCache, RunError, RunResult
 from cosim.report import arm2_motion, torque_below
-from cosim.summary import summarize
+from cosim.summary import columns_frame, summary_rows
 
 #: The status of a case row. ``ok``: every run finished and every hand ended at its grasp point;
 #: ``not_reached``: the runs finished, a hand did not (reason says which); ``failed``: a run
@@ -47,7 +52,11 @@ STATUSES = ("ok", "not_reached", "failed", "invalid", "lost")
 DONE = frozenset({"ok", "not_reached", "failed", "invalid"})
 DERIVED = ("E_abs_ratio", "tau_sq_ratio", "phase1_below_fraction", "arm2_approach_m")
 _NOT_METRICS = {"run", "phase"}
+#: the package's logger, the parent of the master's and the FMUs' (cosim.fmu)
+LOGGER = "cosim"
 _WHEELS = ("x", "y", "z")
+#: the columns :func:`cosim.report.arm2_motion` reads
+_ARM2 = [f"{v}[{i}]" for v in ("hand1.r", "hand2.r", "grasp2.r") for i in (1, 2, 3)]
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,42 @@ class CaseTask:
     output_every: int = 10                    # rows of the kept series: every n-th step
 
 
+class CaseLog(logging.Handler):
+    """The warnings (and worse) logged while a case runs, by the FMUs (:mod:`cosim.fmu_log`)
+    and the master, in the thread that runs it: its row's ``warnings`` (how many) and
+    ``first_warning``."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.thread = threading.get_ident()
+        self.messages: list[str] = []
+        self.levels: list[int] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.thread == self.thread:
+            self.messages.append(record.getMessage())
+            self.levels.append(record.levelno)
+
+    def errors_since(self, k: int) -> list[str]:
+        """The errors logged after the first k messages (an FMU's account of a failure)."""
+        return [m for m, lv in zip(self.messages[k:], self.levels[k:], strict=True)
+                if lv >= logging.ERROR]
+
+    @contextlib.contextmanager
+    def attached(self) -> Iterator[CaseLog]:
+        logger = logging.getLogger(LOGGER)
+        logger.addHandler(self)
+        try:
+            yield self
+        finally:
+            logger.removeHandler(self)
+
+    def columns(self) -> dict[str, Any]:
+        first = self.messages[0] if self.messages else ""
+        return {"warnings": len(self.messages),
+                "first_warning": first if len(first) <= 500 else first[:497] + "..."}
+
+
 @dataclass
 class CaseOutcome:
     """A case's row (status, reason, metrics; wall_time_s: the whole case on its worker,
@@ -79,19 +124,22 @@ class CaseOutcome:
     series: dict[str, bytes] = field(default_factory=dict)
 
 
+def _torques(result: RunResult) -> list[str]:
+    return [c for c in result.table.columns.tolist() if c.startswith("tau[")]
+
+
 def wheel_metrics(result: RunResult) -> dict[str, float]:
-    """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run."""
-    tab = result.table.iloc[:-1]
-    taus = [c for c in tab.columns if c.startswith("tau[")]
+    """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run (each sum exactly rounded)."""
+    tab = columns_frame(result, _torques(result)[-3:], 0, len(result.table) - 1).to_numpy()
     h = float(result.meta.get("period", math.nan))
-    sq = (tab[taus[-3:]].to_numpy() ** 2).sum(axis=0) * h
+    sq = [math.fsum(np.square(tab[:, k]).tolist()) * h for k in range(tab.shape[1])]
     return {f"rw_{a}_tau_sq_int_N2m2s": float(v) for a, v in zip(_WHEELS, sq, strict=True)}
 
 
 def run_metrics(result: RunResult) -> dict[str, Any]:
     """Every summary column of every phase (and 'all') of a run, as ``RUN.PHASE.COLUMN``."""
     out: dict[str, Any] = {}
-    for row in summarize(result).to_dict("records"):
+    for row in summary_rows(result):
         prefix = f"{result.name}.{row['phase']}."
         out.update({prefix + k: v for k, v in row.items() if k not in _NOT_METRICS})
     out.update({f"{result.name}.all.{k}": v for k, v in wheel_metrics(result).items()})
@@ -101,8 +149,9 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
 def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any]) -> dict[str, float]:
     """Coordinated against individual (see the module doc)."""
     p1 = coo.phases[0]
-    phase1 = coo.table.iloc[p1.row_start:p1.row_end]
-    below, _ = torque_below(ind.table.iloc[:-1], phase1)
+    phase1 = columns_frame(coo, ["time", *_torques(coo), *_ARM2], p1.row_start, p1.row_end)
+    individual = columns_frame(ind, ["time", *_torques(ind)], 0, len(ind.table) - 1)
+    below, _ = torque_below(individual, phase1)
     return {
         "E_abs_ratio": m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"],
         "tau_sq_ratio": (m["coordinated.all.tau_sq_int_N2m2s"]
@@ -144,6 +193,14 @@ def run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache | None =
     if cache is None:
         with FmuCache(validate=False) as own:
             return run_case(task, files, own)
+    with CaseLog().attached() as said:
+        out = _run_case(task, files, cache, said)
+    out.row.update(said.columns())
+    return out
+
+
+def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache,
+              said: CaseLog) -> CaseOutcome:
     t0 = time.perf_counter()
     loads = cache.loads
     robot = files[task.robot]
@@ -156,12 +213,14 @@ def run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache | None =
     run_wall = fmu_time = 0.0
     for run in task.runs:
         controllers = {i: files[f] for i, f in task.controllers[run].items()}
+        mark = len(said.messages)
         try:
             res = master.run(scn, run, plant_fmu=files[task.plant], controllers=controllers,
                              phase_parameters=task.phase_parameters.get(run, {}),
                              progress=False, cache=cache)
         except RunError as e:
-            errors.append(f"{run}: {e}")
+            logged = said.errors_since(mark)  # e.g. the plant's integrator on why it stopped
+            errors.append(f"{run}: {e}" + (f" ({'; '.join(logged[:2])})" if logged else ""))
             if task.keep_series and len(e.result.table):
                 series[f"{run}.failed"] = _series(e.result, task.output_every)
             continue

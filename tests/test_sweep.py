@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import shutil
 import signal
@@ -120,7 +121,8 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, obje
                  "--local-directory", str(remote / f"w{k}")],
                 cwd=remote / "cwd", env=env, stdout=logs[k], stderr=subprocess.STDOUT,
                 start_new_session=True))
-        yield {"address": address, "remote": remote}
+        yield {"address": address, "remote": remote,
+               "worker_logs": [tmp / f"worker{k}.log" for k in (1, 2)]}
     finally:
         _stop(procs)
         for f in logs:
@@ -236,6 +238,18 @@ def test_a_failing_case_is_a_row_and_the_others_finish(cluster: dict[str, object
     assert "coordinated:" in by.loc["gains-0003", "reason"]
     assert np.isnan(by.loc["gains-0003", "E_abs_ratio"])
     assert "target.mass must be positive" in by.loc["heavy-0001", "reason"]
+    # what the FMUs and the master warned of (these 0.25 s reaches exceed the effort limits)
+    # is in the rows, not in the workers' output; a case that never ran has none
+    ran = by.iloc[:4]
+    assert (ran["warnings"] >= 1).all()
+    assert ran["first_warning"].str.contains("exceeds its URDF effort limit").all()
+    assert np.isnan(by.loc["heavy-0001", "warnings"])
+    # a failed run's reason ends with what the FMU said (ARKODE gave up on the diverging step)
+    assert " (plant: " in by.loc["gains-0003", "reason"]
+    assert "ARKODE" in by.loc["gains-0003", "reason"]
+    # (fmpy printed the FMUs' messages to the workers' stdout)
+    logs = "".join(p.read_text() for p in cluster["worker_logs"])  # type: ignore[attr-defined]
+    assert "URDF" not in logs and "Traceback" not in logs
     assert json.loads((tmp_path / "out" / "manifest.json").read_text())["cases"] == {
         "ok": 2, "failed": 2, "invalid": 1, "pending": 0, "total": 5}
 
@@ -276,14 +290,19 @@ def test_the_file_shipper_owns_the_workers_cache(tmp_path: Path) -> None:
     plant = fmu_dir() / "space_robot_plant.fmu"
     shipper = FileShipper({"p": (plant.name, plant.read_bytes())}, "test")
     worker = SimpleNamespace(local_directory=str(tmp_path / "worker"))
+    cosim_log = logging.getLogger("cosim")
     shipper.setup(worker)
-    assert shipper.paths["p"].read_bytes() == plant.read_bytes()
-    assert shipper.cache is not None
-    loaded = shipper.cache.get(shipper.paths["p"])
-    assert shipper.cache.get(shipper.paths["p"]) is loaded and shipper.cache.loads == 1
-    assert loaded.unzip_dir.is_dir()
-    shipper.teardown(worker)
+    try:
+        assert shipper.paths["p"].read_bytes() == plant.read_bytes()
+        assert shipper.cache is not None
+        loaded = shipper.cache.get(shipper.paths["p"])
+        assert shipper.cache.get(shipper.paths["p"]) is loaded and shipper.cache.loads == 1
+        assert loaded.unzip_dir.is_dir()
+        assert not cosim_log.propagate  # the worker's records go to the cases' rows only
+    finally:
+        shipper.teardown(worker)
     assert not loaded.unzip_dir.exists() and len(shipper.cache) == 0
+    assert cosim_log.propagate
 
 
 def test_a_rebuilt_fmu_changes_the_key_and_its_case_runs_again(cluster: dict[str, object],
