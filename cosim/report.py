@@ -33,10 +33,13 @@ def torque_below(individual: pd.DataFrame, phase1: pd.DataFrame) -> tuple[
     """Fig. 4: the fraction of phase I's time steps, over the time both runs have, at which its
     abs(tau) is below the individual run's, and the spans where it is not. The tables hold the
     rows whose torque acts (a run's or phase's final row left out)."""
-    t_ind = individual["time"].to_numpy()
-    tn_ind = torque_norm(individual)
-    t1 = phase1["time"].to_numpy()
-    tn1 = torque_norm(phase1)
+    return torque_below_norms(individual["time"].to_numpy(), torque_norm(individual),
+                              phase1["time"].to_numpy(), torque_norm(phase1))
+
+
+def torque_below_norms(t_ind: np.ndarray, tn_ind: np.ndarray, t1: np.ndarray, tn1: np.ndarray
+                       ) -> tuple[float, list[tuple[float, float]]]:
+    """:func:`torque_below` of the runs' times and abs(tau) (:func:`cosim.summary.torque_norm`)."""
     common = t1 <= t_ind[-1] + 1e-12
     tn_ind_on1 = np.interp(t1[common], t_ind, tn_ind)
     below = float(np.mean(tn1[common] < tn_ind_on1)) if common.any() else float("nan")

@@ -320,12 +320,16 @@ def summary_rows(result: RunResult) -> list[dict[str, Any]]:
     return out
 
 
-def columns_frame(result: RunResult, names: list[str], a: int = 0,
-                  b: int | None = None) -> pd.DataFrame:
-    """The named columns of a run's rows [a, b) as a frame of their own (one float array)."""
-    rows = _Rows(result)
-    b = len(rows.df) if b is None else b
-    return pd.DataFrame(rows.block(a, b, [rows.position[n] for n in names]), columns=names)
+def columns_array(result: RunResult, names: list[str], a: int = 0, b: int | None = None,
+                  rows: list[int] | None = None) -> np.ndarray:
+    """The named columns of a run's rows [a, b) (or of only these rows of them, counted from
+    a, negative from b) as one float array of their own."""
+    table = _Rows(result)
+    b = len(table.df) if b is None else b
+    if rows is not None:
+        got = table.cells([a + r if r >= 0 else b + r for r in rows], names)
+        return np.stack([got[n] for n in names], axis=1)
+    return table.block(a, b, [table.position[n] for n in names])
 
 
 def to_markdown(df: pd.DataFrame, columns: list[str] | None = None) -> str:

@@ -35,13 +35,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from cosim import master
 from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
 from cosim.master import FmuCache, RunError, RunResult
-from cosim.report import arm2_motion, torque_below
-from cosim.summary import columns_frame, summary_rows
+from cosim.report import arm2_motion, torque_below_norms
+from cosim.summary import columns_array, row_norms, summary_rows
 
 #: The status of a case row. ``ok``: every run finished and every hand ended at its grasp point;
 #: ``not_reached``: the runs finished, a hand did not (reason says which); ``failed``: a run
@@ -130,7 +131,7 @@ def _torques(result: RunResult) -> list[str]:
 
 def wheel_metrics(result: RunResult) -> dict[str, float]:
     """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run (each sum exactly rounded)."""
-    tab = columns_frame(result, _torques(result)[-3:], 0, len(result.table) - 1).to_numpy()
+    tab = columns_array(result, _torques(result)[-3:], 0, len(result.table) - 1)
     h = float(result.meta.get("period", math.nan))
     sq = [math.fsum(np.square(tab[:, k]).tolist()) * h for k in range(tab.shape[1])]
     return {f"rw_{a}_tau_sq_int_N2m2s": float(v) for a, v in zip(_WHEELS, sq, strict=True)}
@@ -146,18 +147,25 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
     return out
 
 
+def _times_and_norms(result: RunResult, a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows [a, b): the time and abs(tau) (as :func:`cosim.summary.torque_norm`)."""
+    block = columns_array(result, ["time", *_torques(result)], a, b)
+    return block[:, 0], row_norms(block[:, 1:])
+
+
 def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any]) -> dict[str, float]:
     """Coordinated against individual (see the module doc)."""
     p1 = coo.phases[0]
-    phase1 = columns_frame(coo, ["time", *_torques(coo), *_ARM2], p1.row_start, p1.row_end)
-    individual = columns_frame(ind, ["time", *_torques(ind)], 0, len(ind.table) - 1)
-    below, _ = torque_below(individual, phase1)
+    below, _ = torque_below_norms(*_times_and_norms(ind, 0, len(ind.table) - 1),
+                                  *_times_and_norms(coo, p1.row_start, p1.row_end))
+    # arm 2's motion needs the phase's first and last rows (its final row left out)
+    ends = columns_array(coo, _ARM2, p1.row_start, p1.row_end, rows=[0, -1])
     return {
         "E_abs_ratio": m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"],
         "tau_sq_ratio": (m["coordinated.all.tau_sq_int_N2m2s"]
                          / m["individual.all.tau_sq_int_N2m2s"]),
         "phase1_below_fraction": below,
-        "arm2_approach_m": arm2_motion(phase1).approach,
+        "arm2_approach_m": arm2_motion(pd.DataFrame(ends, columns=_ARM2)).approach,
     }
 
 
