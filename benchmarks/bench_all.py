@@ -204,11 +204,11 @@ def stages(out_dir: Path) -> Clock:
     for d in drawn.values():
         with clock("run figures"):
             jobs.write_text_atomic(columns.to_json(d.info), out_dir / f"{d.name}.columns.json")
-            plots.run_figures(d, out_dir)
+            plots.run_figures(d, out_dir, jobs.paper_copies(d.name))
         with clock("viewers"):
             jobs.write_text_atomic(viewer_html(d), out_dir / f"{d.name}.html")
     with clock("paper figures"):
-        jobs.make_paper_figures(drawn, results, summary, out_dir)
+        jobs.make_paper_figures(drawn, results, summary, out_dir, fig2=False)  # drawn above
     with clock("summary, report"):
         jobs.write_text_atomic(paper_report(results, summary), out_dir / "REPORT.md")
     return clock

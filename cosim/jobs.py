@@ -96,13 +96,15 @@ def write_run(result: RunResult, out_dir: Path, every: int, failed: bool = False
     return path
 
 
-def write_run_extras(drawn: DrawnRun, out_dir: Path) -> list[Path]:
-    """A run's sidecar and figures (whatever its name)."""
+def write_run_extras(drawn: DrawnRun, out_dir: Path, also: dict[str, str] | None = None
+                     ) -> list[Path]:
+    """A run's sidecar and figures (whatever its name); ``also``: its snapshot figure under
+    other names and titles too (:func:`paper_copies`)."""
     from cosim import plots  # matplotlib only where something is drawn
 
     side = out_dir / f"{drawn.name}.columns.json"
     write_text_atomic(columns.to_json(drawn.info), side)
-    return [side, *plots.run_figures(drawn, out_dir)]
+    return [side, *plots.run_figures(drawn, out_dir, also)]
 
 
 @dataclass
@@ -182,10 +184,15 @@ RunExtras = Callable[[RunResult, Path], None]
 class Extras:
     """What is written from the completed runs together: ``write(results, summary, folder)``
     with the results of ``runs`` (all of them if empty), only when every one of those
-    completed."""
+    completed. ``early``: its files that a run's extras write beforehand (drawn with that
+    run's own); they are removed when it is not written."""
 
     write: Callable[[dict[str, RunResult], pd.DataFrame, Path], None]
     runs: tuple[str, ...] = ()
+    early: tuple[str, ...] = ()
+
+    def written(self, results: Mapping[str, RunResult]) -> bool:
+        return bool(results) and set(self.runs or results) <= set(results)
 
 
 #: A table goes to the background workers only while its bytes are at most this fraction of the
@@ -229,10 +236,9 @@ def _write_all(outcome: _Outcome, folder: Path, every: int, extras: Sequence[Ext
     write_csv_atomic(summary, folder / "summary.csv", float_format="%.6g")
     write_text_atomic(to_markdown(summary), folder / "summary.md")
     for extra in extras:
-        names = extra.runs or tuple(outcome.results)
-        if not set(names) <= set(outcome.results):
+        if not extra.written(outcome.results):
             continue
-        results = {n: outcome.results[n] for n in names}
+        results = {n: outcome.results[n] for n in extra.runs or outcome.results}
         background.submit(partial(extra.write, results, summary, folder),
                           _here(list(results.values())))
     return summary
@@ -261,6 +267,9 @@ def run_and_write(jobs: Mapping[str, Callable[[], RunResult]], out_dir: Path, ev
                 summary = _write_all(outcome, staging.path, every, extras, background)
                 background.wait()
                 _complete_tables(outcome, staging.path, every, background.lost_worker)
+                for name in {n for x in extras if not x.written(outcome.results)
+                             for n in x.early}:
+                    (staging.path / name).unlink(missing_ok=True)
                 manifest.write(staging.path, inputs or {}, outcome.status,
                                [*outcome.results.values(),
                                 *([outcome.failed] if outcome.failed is not None else [])],
@@ -351,25 +360,27 @@ def run_all(scenario: Scenario, runs: list[str], out_dir: Path, *,
                               coupling=coupling) for name in runs}
         storage = plan_tables(target, {name: (*p.table_shape, len(p.plans), p.table_bytes)
                                        for name, p in planned.items()}, every, figures=True,
-                              viewer=viewer, paper={"individual", "coordinated"} <= set(runs))
+                              viewer=viewer, paper=set(PAPER_RUNS) <= set(runs))
         for name, p in planned.items():
             p.storage = storage[name]
         inputs = manifest.scenario_inputs(scenario, planned, command or {}, coupling=coupling,
                                           rows_every=every, validate=validate)
         jobs = {name: partial(run, p, progress) for name, p in planned.items()}
         return run_and_write(jobs, target, every, inputs=inputs,
-                             run_extras=_scenario_run_extras(scenario, viewer, plant_fmu),
+                             run_extras=_scenario_run_extras(scenario, viewer, plant_fmu,
+                                                             paper=set(PAPER_RUNS) <= set(runs)),
                              extras=_scenario_extras(scenario, plant_fmu),
                              warm=("cosim.plots", "cosim.viewer") if viewer else ("cosim.plots",))
     finally:
         cache.cleanup()
 
 
-def _scenario_run_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path | None
-                         ) -> list[RunExtras]:
-    """Per run: its sidecar and figures; with ``viewer``, its HTML viewer (tasks of their own:
-    they take about as long)."""
-    out: list[RunExtras] = [partial(_run_figures, scenario, plant_fmu)]
+def _scenario_run_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path | None,
+                         paper: bool) -> list[RunExtras]:
+    """Per run: its sidecar and figures (with ``paper``, the paper's figures drawn with them:
+    :func:`paper_copies`); with ``viewer``, its HTML viewer (tasks of their own: they take
+    about as long)."""
+    out: list[RunExtras] = [partial(_run_figures, scenario, plant_fmu, paper)]
     if viewer:
         out.append(partial(_run_viewer, scenario, plant_fmu))
     return out
@@ -396,9 +407,10 @@ def drawable(result: RunResult, max_rows: int = DRAW_ROWS) -> RunResult:
     return replace(result, table=table.reset_index(drop=True), phases=phases, meta=meta)
 
 
-def _run_figures(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
-                 out_dir: Path) -> None:
-    write_run_extras(from_result(scenario, drawable(result), plant_fmu), out_dir)
+def _run_figures(scenario: Scenario, plant_fmu: str | Path | None, paper: bool,
+                 result: RunResult, out_dir: Path) -> None:
+    write_run_extras(from_result(scenario, drawable(result), plant_fmu), out_dir,
+                     paper_copies(result.name) if paper else None)
 
 
 def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunResult,
@@ -412,12 +424,21 @@ def _run_viewer(scenario: Scenario, plant_fmu: str | Path | None, result: RunRes
 def _scenario_extras(scenario: Scenario, plant_fmu: str | Path | None) -> list[Extras]:
     """With both reference runs: the paper's snapshot figures; its torque and energy figures
     and REPORT.md."""
-    return [Extras(partial(_paper_extras, scenario, plant_fmu, part), PAPER_RUNS)
-            for part in ("snapshots", "rest")]
+    return [Extras(partial(_paper_extras, scenario, plant_fmu, part), PAPER_RUNS,
+                   (FIG2,) if part == "snapshots" else ()) for part in ("snapshots", "rest")]
 
 
 #: The runs of the paper's figures and REPORT.md.
 PAPER_RUNS = ("individual", "coordinated")
+#: The paper's Fig. 2 is the individual run's snapshot figure under the paper's title.
+FIG2 = "fig2_individual.png"
+FIG2_TITLE = "Individual dual arm operation (cf. Fig. 2)"
+
+
+def paper_copies(name: str) -> dict[str, str]:
+    """The paper's figures that are run ``name``'s snapshot figure under another title (file
+    name -> title): drawn once, with the run's figures."""
+    return {FIG2: FIG2_TITLE} if name == PAPER_RUNS[0] else {}
 
 
 def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
@@ -425,7 +446,7 @@ def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
     if part == "snapshots":
         shown = {name: drawable(res) for name, res in results.items()}
         drawn = {name: from_result(scenario, res, plant_fmu) for name, res in shown.items()}
-        paper_snapshots(drawn, shown, out_dir)
+        paper_snapshots(drawn, shown, out_dir, fig2=False)  # drawn with the run's figures
     else:
         paper_torque_and_energy({name: drawable(res) for name, res in results.items()},
                                 summary, out_dir)
@@ -433,20 +454,22 @@ def _paper_extras(scenario: Scenario, plant_fmu: str | Path | None, part: str,
 
 
 def make_paper_figures(drawn: dict[str, DrawnRun], results: dict[str, RunResult],
-                       summary: pd.DataFrame, out_dir: Path) -> list[Path]:
-    """Figs. 2, 3a, 3b, 4 and the energy bars."""
-    return [*paper_snapshots(drawn, results, out_dir),
+                       summary: pd.DataFrame, out_dir: Path, fig2: bool = True) -> list[Path]:
+    """Figs. 2 (unless ``fig2`` is false: drawn with the run's figures), 3a, 3b, 4 and the
+    energy bars."""
+    return [*paper_snapshots(drawn, results, out_dir, fig2),
             *paper_torque_and_energy(results, summary, out_dir)]
 
 
 def paper_snapshots(drawn: dict[str, DrawnRun], results: dict[str, RunResult],
-                    out_dir: Path) -> list[Path]:
-    """Figs. 2, 3a and 3b: the snapshots of the individual run and of each coordinated phase."""
+                    out_dir: Path, fig2: bool = True) -> list[Path]:
+    """Figs. 2 (with ``fig2``), 3a and 3b: the snapshots of the individual run and of each
+    coordinated phase."""
     from cosim import plots  # matplotlib only where something is drawn
 
     ind, coo = results["individual"].table, results["coordinated"]
-    out = [plots.snapshots(ind, "Individual dual arm operation (cf. Fig. 2)",
-                           out_dir / "fig2_individual.png", drawn["individual"].drawing)]
+    out = [plots.snapshots(ind, FIG2_TITLE, out_dir / FIG2, drawn["individual"].drawing)
+           ] if fig2 else []
     p1, p2 = coo.phases[0], coo.phases[-1]
     df, drawing = coo.table, drawn["coordinated"].drawing
     out.append(plots.snapshots(df.iloc[p1.row_start:p1.row_end + 1],

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from PIL import Image
 
 from cosim import jobs
 from cosim.background import ENV, Background
@@ -61,6 +62,19 @@ def test_workers_write_the_same_files_as_one_process(tmp_path: Path, method: str
     assert [ln for ln in report[0] if not ln.startswith("|")] == \
         [ln for ln in report[1] if not ln.startswith("|")]
     assert sorted(p.name for p in bg.glob("*.html")) == ["coordinated.html", "individual.html"]
+
+
+def test_fig2_is_the_individual_snapshot_figure_under_the_paper_title(tmp_path: Path) -> None:
+    """Drawn once, in the worker that draws the individual run's figures: the same pixels
+    but for the title band at the top."""
+    assert main(["run", "--out", str(tmp_path), *SHORT, "--no-viewer"]) == 0
+    run, fig2 = (np.asarray(Image.open(tmp_path / n).convert("RGB")).astype(int)
+                 for n in ("individual.snapshots.png", "fig2_individual.png"))
+    assert run.shape == fig2.shape
+    rows = np.flatnonzero(np.abs(run - fig2).max(axis=(1, 2)))
+    assert len(rows) > 5 and rows.max() < 0.08 * run.shape[0]  # the titles differ, only they
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    assert {"individual.snapshots.png", "fig2_individual.png"} <= set(m["files"])
 
 
 def _full_disk(*args: object) -> None:

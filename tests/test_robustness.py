@@ -123,6 +123,8 @@ def test_a_failing_run_keeps_the_completed_one_and_names_the_torque(tmp_path: Pa
             "coordinated.failed.csv", "coordinated.failed.phases.csv", "summary.csv",
             "summary.md"} <= files
     assert "coordinated.csv" not in files and "REPORT.md" not in files
+    # the paper's Fig. 2, drawn with the individual run's figures, goes with the other ones
+    assert "individual.snapshots.png" in files and not list(out.glob("fig*.png"))
     assert pd.read_csv(out / "individual.csv")["time"].iloc[-1] == pytest.approx(0.05)
     assert set(pd.read_csv(out / "summary.csv")["run"]) == {"individual"}
     failed = pd.read_csv(out / "coordinated.failed.csv")
