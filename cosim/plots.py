@@ -167,7 +167,7 @@ def snapshot_figures(df: pd.DataFrame, titles: Mapping[Path, str], drawing: Draw
     drawn once, then each title on them (the title is drawn last in any case)."""
     fig, axes = _figure(11, 4.8, 2)
     idx = np.linspace(0, len(df) - 1, n_snap).round().astype(int)
-    poses = [drawing.pose(df.iloc[k]) for k in idx]
+    poses = drawing.poses(df, idx)
     alphas = [0.25 + 0.75 * n / max(len(idx) - 1, 1) for n in range(len(idx))]
     for ax, dims, label in ((axes[0], (0, 1), ("x [m]", "y [m]")),
                             (axes[1], (0, 2), ("x [m]", "z [m]"))):

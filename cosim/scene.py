@@ -21,6 +21,8 @@ from cosim.scenario import load as load_scenario
 from cosim.summary import torque_norm, vec
 
 _UNIT_BOX = np.array([[i, j, k] for i in (-.5, .5) for j in (-.5, .5) for k in (-.5, .5)])
+#: Every pair of the box's corners (a < b), as two index arrays.
+_PAIRS = np.array([(a, b) for a in range(8) for b in range(a + 1, 8)]).T
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -37,16 +39,8 @@ def box_edges(center: np.ndarray, R: np.ndarray, size: np.ndarray) -> list[np.nd
     """The 12 edges (2 x 3 arrays) of a box of edge lengths ``size`` at ``center``, axes R."""
     s = _UNIT_BOX * size
     corners = center + s @ R.T
-    edges = []
-    for a in range(8):
-        for b in range(a + 1, 8):
-            if np.count_nonzero(s[a] != s[b]) == 1:
-                edges.append(corners[[a, b]])
-    return edges
-
-
-def _point(row: pd.Series, name: str, n: int = 3) -> np.ndarray:
-    return np.array([row[f"{name}[{c}]"] for c in range(1, n + 1)])
+    a, b = _PAIRS[:, np.count_nonzero(s[_PAIRS[0]] != s[_PAIRS[1]], axis=1) == 1]
+    return list(np.stack([corners[a], corners[b]], axis=1))
 
 
 @dataclass(frozen=True)
@@ -76,19 +70,38 @@ class Drawing:
         size = None if target_size is None else np.asarray(target_size, dtype=float)
         return cls(robot.base_size, arms, size)
 
-    def pose(self, row: pd.Series) -> Pose:
-        r0 = _point(row, "base.r")
-        R0 = quat_to_matrix(_point(row, "base.quat", 4))  # noqa: N806
-        arms = []
+    def _names(self) -> list[str]:
+        """The columns a pose is made of, in the order :meth:`_pose` reads them."""
+        def point(name: str, n: int = 3) -> list[str]:
+            return [f"{name}[{c}]" for c in range(1, n + 1)]
+
+        names = point("base.r") + point("base.quat", 4)
         for k, joints in enumerate(self.arms, start=1):
-            pts = [r0] + [_point(row, f"{j}.r") for j in joints]
-            pts.append(_point(row, f"hand{k}.r"))
-            arms.append(np.array(pts))
+            names += [c for j in joints for c in point(f"{j}.r")] + point(f"hand{k}.r")
+        if self.target_size is not None:
+            names += point("target.r") + point("target.quat", 4)
+        return names
+
+    def _pose(self, v: np.ndarray) -> Pose:
+        """The pose of one row's values of :meth:`_names`."""
+        r0 = v[0:3]
+        at, arms = 7, []
+        for joints in self.arms:
+            n = 3 * (len(joints) + 1)
+            arms.append(np.vstack([r0, v[at:at + n].reshape(-1, 3)]))
+            at += n
         target: list[np.ndarray] = []
         if self.target_size is not None:
-            target = box_edges(_point(row, "target.r"),
-                               quat_to_matrix(_point(row, "target.quat", 4)), self.target_size)
-        return Pose(box_edges(r0, R0, self.base_size), arms, target)
+            target = box_edges(v[at:at + 3], quat_to_matrix(v[at + 3:at + 7]), self.target_size)
+        return Pose(box_edges(r0, quat_to_matrix(v[3:7]), self.base_size), arms, target)
+
+    def pose(self, row: pd.Series) -> Pose:
+        return self._pose(np.array([row[c] for c in self._names()], dtype=float))
+
+    def poses(self, table: pd.DataFrame, rows: np.ndarray | list[int]) -> list[Pose]:
+        """The poses in these rows of ``table`` (positions), its columns read once."""
+        values = table[self._names()].to_numpy(float)[np.asarray(rows, dtype=int)]
+        return [self._pose(v) for v in values]
 
 
 @dataclass
@@ -139,8 +152,7 @@ class Run:
         every row (the poses of ``samples`` rows spread over the run, and every hand point)."""
         rows = np.unique(np.linspace(0, len(self.table) - 1, samples).round().astype(int))
         pts = list(self.hand_paths())
-        for r in rows:
-            pose = self.drawing.pose(self.table.iloc[r])
+        for pose in self.drawing.poses(self.table, rows):
             pts += [*pose.base_edges, *pose.arms, *pose.target_edges]
         allp = np.concatenate(pts)
         return allp.min(axis=0) - margin, allp.max(axis=0) + margin

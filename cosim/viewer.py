@@ -45,12 +45,11 @@ window.cosimViewer = {
 
 def _segments(edges: list[np.ndarray]) -> dict[str, list]:
     """Line segments as one polyline broken by None (plotly's gaps)."""
-    out: dict[str, list] = {"x": [], "y": [], "z": []}
-    for e in edges:
-        e = np.round(e, _DECIMALS)
-        for i, c in enumerate("xyz"):
-            out[c] += [*e[:, i].tolist(), None]
-    return out
+    if not edges:
+        return {"x": [], "y": [], "z": []}
+    e = np.round(np.stack(edges), _DECIMALS).tolist()  # (segment, point, coordinate)
+    return {c: [v for seg in e for v in (*(p[i] for p in seg), None)]
+            for i, c in enumerate("xyz")}
 
 
 def _xyz(p: np.ndarray) -> dict[str, list]:
@@ -93,11 +92,11 @@ def _moving_traces(n_arms: int) -> list[go.BaseTraceType]:
     return traces
 
 
-def _title(run: Run, row: int) -> dict:
-    p = int(run.phase[row])
-    return {"text": f"run '{run.name}'   t = {run.time[row]:6.2f} s   "
-                    f"<span style='color:{plots.hex_color(plots.phase_color(p))}'>"
-                    f"{run.phase_label(p)}</span>", "x": 0.02}
+def _title(run: Run, t: float, phase: int) -> dict:
+    """The title at time ``t`` of phase ``phase``."""
+    return {"text": f"run '{run.name}'   t = {t:6.2f} s   "
+                    f"<span style='color:{plots.hex_color(plots.phase_color(phase))}'>"
+                    f"{run.phase_label(phase)}</span>", "x": 0.02}
 
 
 def _scene_layout(run: Run) -> dict:
@@ -110,7 +109,7 @@ def _scene_layout(run: Run) -> dict:
             "camera": {"eye": {"x": -0.95, "y": -1.2, "z": 0.7}}}
 
 
-def _controls(run: Run, rows: np.ndarray, fps: float, toggles: dict[str, list[int]]) -> dict:
+def _controls(times: list[float], fps: float, toggles: dict[str, list[int]]) -> dict:
     play = {"frame": {"duration": 1000.0 / fps, "redraw": True}, "fromcurrent": True,
             "transition": {"duration": 0}}
     jump = {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
@@ -121,8 +120,8 @@ def _controls(run: Run, rows: np.ndarray, fps: float, toggles: dict[str, list[in
     toggle_buttons = [{"label": label, "method": "restyle",
                        "args": [{"visible": False}, idx], "args2": [{"visible": True}, idx]}
                       for label, idx in toggles.items()]
-    steps = [{"label": f"{run.time[r]:.1f}", "method": "animate", "args": [[str(k)], jump]}
-             for k, r in enumerate(rows)]
+    steps = [{"label": f"{t:.1f}", "method": "animate", "args": [[str(k)], jump]}
+             for k, t in enumerate(times)]
     return {
         "updatemenus": [
             {"type": "buttons", "direction": "left", "buttons": buttons, "x": 0.0, "y": 0.0,
@@ -147,7 +146,7 @@ def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> dict:
                         specs=[[{"type": "scene"}, {"type": "xy"}]], horizontal_spacing=0.06)
     moving = _moving_traces(n_arms)
     tn, paths = run.tau_norm(), run.hand_paths()
-    poses = [run.drawing.pose(run.table.iloc[r]) for r in rows]
+    poses = run.drawing.poses(run.table, rows)
     first = _frame_traces(poses[0], paths, rows, 0, (run.time[0], tn.max()))
     for tr, data in zip(moving, first, strict=True):
         tr.update(**{k: v for k, v in data.items() if k != "type"})
@@ -161,19 +160,23 @@ def viewer_figure(run: Run, fps: float = 10.0, speed: float = 1.0) -> dict:
                                  line={"color": plots.hex_color(plots.phase_color(int(p)))}),
                       row=1, col=2)
     moving_idx = list(range(len(moving)))
-    frames = [{"name": str(k), "traces": moving_idx, "layout": {"title": _title(run, r)},
-               "data": _frame_traces(poses[k], paths, rows, k, (run.time[r], tn.max()))}
-              for k, r in enumerate(rows)]
+    times, phases = run.time[rows].tolist(), run.phase[rows].tolist()
+    top = tn.max()
+    frames = [{"name": str(k), "traces": moving_idx, "layout": {"title": _title(run, t, p)},
+               "data": _frame_traces(pose, paths, rows, k, (t, top))}
+              for k, (pose, t, p) in enumerate(zip(poses, times, phases, strict=True))]
     index = {tr.name: i for i, tr in enumerate(moving)}
     toggles = {"paths": [index[f"hand {k} path"] for k in range(1, n_arms + 1)],
                "target": [index["target"]]}
-    fig.update_layout(title=_title(run, int(rows[0])), scene=_scene_layout(run),
+    fig.update_layout(title=_title(run, times[0], phases[0]), scene=_scene_layout(run),
                       height=640, margin={"l": 10, "r": 10, "t": 60, "b": 90},
-                      legend={"x": 0.68, "y": 0.02, "xanchor": "right", "yanchor": "bottom"},
-                      **_controls(run, rows, fps, toggles))
+                      legend={"x": 0.68, "y": 0.02, "xanchor": "right", "yanchor": "bottom"})
     fig.update_xaxes(title_text="time [s]", row=1, col=2)
     fig.update_yaxes(title_text="|tau| [N m]", row=1, col=2)
-    return {**fig.to_dict(), "frames": frames}
+    out = fig.to_dict()
+    # the buttons and the slider (a step per frame) in the schema, not validated either
+    out["layout"].update(_controls(times, fps, toggles))
+    return {**out, "frames": frames}
 
 
 def viewer_html(run: Run, fps: float = 10.0, speed: float = 1.0) -> str:
