@@ -7,6 +7,7 @@ shows. The figures (:mod:`cosim.plots`), the animation (:mod:`cosim.animate`) an
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +40,15 @@ def box_edges(center: np.ndarray, R: np.ndarray, size: np.ndarray) -> list[np.nd
     """The 12 edges (2 x 3 arrays) of a box of edge lengths ``size`` at ``center``, axes R."""
     s = _UNIT_BOX * size
     corners = center + s @ R.T
-    a, b = _PAIRS[:, np.count_nonzero(s[_PAIRS[0]] != s[_PAIRS[1]], axis=1) == 1]
-    return list(np.stack([corners[a], corners[b]], axis=1))
+    return list(corners[_edge_pairs(tuple(s.ravel().tolist()))])
+
+
+@lru_cache(maxsize=8)
+def _edge_pairs(corners: tuple[float, ...]) -> np.ndarray:
+    """The pairs of box corners (flattened, 8 x 3) that differ in one coordinate: the edges, as
+    an (n, 2) index array."""
+    s = np.reshape(corners, (8, 3))
+    return _PAIRS[:, np.count_nonzero(s[_PAIRS[0]] != s[_PAIRS[1]], axis=1) == 1].T
 
 
 @dataclass(frozen=True)
