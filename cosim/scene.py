@@ -108,7 +108,7 @@ class Drawing:
 
     def poses(self, table: pd.DataFrame, rows: np.ndarray | list[int]) -> list[Pose]:
         """The poses in these rows of ``table`` (positions), its columns read once."""
-        values = table[self._names()].to_numpy(float)[np.asarray(rows, dtype=int)]
+        values = table.iloc[np.asarray(rows, dtype=int)][self._names()].to_numpy(float)
         return [self._pose(v) for v in values]
 
 
