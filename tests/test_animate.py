@@ -94,6 +94,13 @@ def test_poses_join_base_joints_and_hands(capture_run: Path) -> None:  # noqa: F
         np.testing.assert_array_equal(arm[0], [row[f"base.r[{c}]"] for c in (1, 2, 3)])
         np.testing.assert_array_equal(arm[-1], [row[f"hand{k}.r[{c}]"] for c in (1, 2, 3)])
     assert run.phase_names == {1: "reach", 2: "phase2"}
+    # many rows at once (the table's columns read once): the same poses
+    some = [0, len(run.table) // 2, len(run.table) - 1]
+    for many, one in zip(run.drawing.poses(run.table, some),
+                         [run.drawing.pose(run.table.iloc[r]) for r in some], strict=True):
+        for a, b in zip([*many.base_edges, *many.arms, *many.target_edges],
+                        [*one.base_edges, *one.arms, *one.target_edges], strict=True):
+            np.testing.assert_array_equal(a, b)
     rows = run.frame_rows(fps=10, speed=1)
     t = run.time[rows]
     assert rows[0] == 0 and rows[-1] == len(run.table) - 1
