@@ -6,16 +6,21 @@
 
 #include "control_law.h"
 
-/* 1 if all k values are finite. */
+/* 1 if all k values are finite. x * 0 is +-0 for a finite x and NaN for an infinity or a NaN
+ * (IEEE 754; the build never enables -ffinite-math-only), so the sums are zero exactly when all
+ * values are finite: no branch per value, a third of the instructions of an isfinite() loop. */
 static inline int cl_all_finite(const double *x, int k)
 {
-  int i;
-  for (i = 0; i < k; ++i) {
-    if (!isfinite(x[i])) {
-      return 0;
-    }
+  double s0 = 0.0, s1 = 0.0;
+  int i = 0;
+  for (; i + 1 < k; i += 2) {
+    s0 += x[i] * 0.0;
+    s1 += x[i + 1] * 0.0;
   }
-  return 1;
+  for (; i < k; ++i) {
+    s0 += x[i] * 0.0;
+  }
+  return s0 + s1 == 0.0;
 }
 
 static inline void cl_zero(double *x, int k)

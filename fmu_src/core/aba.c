@@ -8,6 +8,7 @@
  * added to the parent directly, and Ia c = IA c - U (U.c) / D.
  */
 #include <math.h>
+#include <string.h>
 
 #include "linalg.h"
 #include "rbd.h"
@@ -66,10 +67,8 @@ int rbd_aba(const rbd_model *model, rbd_data *data, const double *u, const doubl
     sym6_add_rank1(Ip, Ii, Uv, Dinv); /* parent += IA - U U^T / D */
     /* parent bias += pA + Ia c + U u / D = pA + IA c + U (u - U.c) / D */
     s = (data->u[i] - sp_dot(Uv, c[i])) * Dinv;
-    for (k = 0; k < 6; ++k) {
-      pp[k] += pA[i][k] + IAc[k] + Uv[k] * s;
-      U[i][k] = Uv[k];
-    }
+    sp_add_bias(pp, pA[i], IAc, Uv, s);
+    memcpy(U[i], Uv, sizeof Uv);
   }
 
   /* ---- root: IA0 a0 = -pA0 (SUNDIALS Cholesky) ------------------------------------------ */
@@ -87,9 +86,9 @@ int rbd_aba(const rbd_model *model, rbd_data *data, const double *u, const doubl
     const double *ap = a[model->bodies[i].parent];
     double *ai = a[i];
     double qdd;
-    for (k = 0; k < 6; ++k) ai[k] = ap[k] + c[i][k];
+    sp_add(ap, c[i], ai);
     qdd = (data->u[i] - sp_dot(U[i], ai)) / D[i];
-    for (k = 0; k < 6; ++k) ai[k] += S[i][k] * qdd;
+    sp_axpy(ai, S[i], qdd);
     udot[5 + i] = qdd;
   }
   /* base: classical acceleration of the base origin = spatial acceleration + w0 x v0 */

@@ -30,6 +30,14 @@
 
 #include "rbd.h"
 
+/* SSE2 (every x86-64) for the packed-inertia kernels of ABA: the same IEEE operations in the same
+ * order as the scalar code, two lanes at a time (no FMA), so both give the same bits; other
+ * targets, or -DRBD_NO_SIMD, take the scalar code. */
+#if defined(__SSE2__) && !defined(RBD_NO_SIMD)
+#define RBD_SSE2 1
+#include <emmintrin.h>
+#endif
+
 /* Radians per degree. */
 #define RBD_DEG (3.14159265358979323846 / 180.0)
 
@@ -291,6 +299,48 @@ static inline void m6_vec(const double A[36], const double x[6], double y[6]) {
   }
 }
 
+/* y += (a + b) + c s over 6 entries (ABA's parent bias update); y aliases none of a, b, c. */
+static inline void sp_add_bias(double *restrict y, const double *a, const double *b, const double *c,
+                               double s) {
+#ifdef RBD_SSE2
+  const __m128d sv = _mm_set1_pd(s);
+  int k;
+  for (k = 0; k < 6; k += 2) {
+    const __m128d t = _mm_add_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k));
+    _mm_storeu_pd(y + k, _mm_add_pd(_mm_loadu_pd(y + k),
+                                    _mm_add_pd(t, _mm_mul_pd(_mm_loadu_pd(c + k), sv))));
+  }
+#else
+  int k;
+  for (k = 0; k < 6; ++k) y[k] += a[k] + b[k] + c[k] * s;
+#endif
+}
+
+/* out = a + b over 6 entries; out aliases neither. */
+static inline void sp_add(const double *a, const double *b, double *restrict out) {
+#ifdef RBD_SSE2
+  _mm_storeu_pd(out, _mm_add_pd(_mm_loadu_pd(a), _mm_loadu_pd(b)));
+  _mm_storeu_pd(out + 2, _mm_add_pd(_mm_loadu_pd(a + 2), _mm_loadu_pd(b + 2)));
+  _mm_storeu_pd(out + 4, _mm_add_pd(_mm_loadu_pd(a + 4), _mm_loadu_pd(b + 4)));
+#else
+  int k;
+  for (k = 0; k < 6; ++k) out[k] = a[k] + b[k];
+#endif
+}
+
+/* y += x s over 6 entries; y does not alias x. */
+static inline void sp_axpy(double *restrict y, const double *x, double s) {
+#ifdef RBD_SSE2
+  const __m128d sv = _mm_set1_pd(s);
+  _mm_storeu_pd(y, _mm_add_pd(_mm_loadu_pd(y), _mm_mul_pd(_mm_loadu_pd(x), sv)));
+  _mm_storeu_pd(y + 2, _mm_add_pd(_mm_loadu_pd(y + 2), _mm_mul_pd(_mm_loadu_pd(x + 2), sv)));
+  _mm_storeu_pd(y + 4, _mm_add_pd(_mm_loadu_pd(y + 4), _mm_mul_pd(_mm_loadu_pd(x + 4), sv)));
+#else
+  int k;
+  for (k = 0; k < 6; ++k) y[k] += x[k] * s;
+#endif
+}
+
 /* ---- packed symmetric 6x6 (upper triangle, row by row: 21 doubles) ------------------------ */
 /* (0,0..5) -> 0..5, (1,1..5) -> 6..10, (2,2..5) -> 11..14, (3,3..5) -> 15..17, (4,4..5) -> 18..19,
  * (5,5) -> 20 */
@@ -305,21 +355,75 @@ static inline void sym6_row2(const double *restrict P, int k0, int k1, int k2, i
 
 /* y1 = P x1 and y2 = P x2 (one pass over P); outputs must not alias inputs. Unrolled, with the
  * indices as constants: the triangular loops are not unrolled by compilers and cost 3x the
- * arithmetic in loop control. */
+ * arithmetic in loop control. With SSE2, lane 0 computes y1 and lane 1 y2, each row's sum in
+ * the scalar code's order. */
+#ifdef RBD_SSE2
+#define RBD_SYM6_ROW2(k0, k1, k2, k3, k4, k5, r)                                               \
+  do {                                                                                      \
+    __m128d acc_ = _mm_mul_pd(_mm_set1_pd(P[k0]), v0);                                      \
+    acc_ = _mm_add_pd(acc_, _mm_mul_pd(_mm_set1_pd(P[k1]), v1));                            \
+    acc_ = _mm_add_pd(acc_, _mm_mul_pd(_mm_set1_pd(P[k2]), v2));                            \
+    acc_ = _mm_add_pd(acc_, _mm_mul_pd(_mm_set1_pd(P[k3]), v3));                            \
+    acc_ = _mm_add_pd(acc_, _mm_mul_pd(_mm_set1_pd(P[k4]), v4));                            \
+    acc_ = _mm_add_pd(acc_, _mm_mul_pd(_mm_set1_pd(P[k5]), v5));                            \
+    _mm_storel_pd(y1 + (r), acc_);                                                          \
+    _mm_storeh_pd(y2 + (r), acc_);                                                          \
+  } while (0)
+#endif
+
 static inline void sym6_mulv2(const double *restrict P, const double *restrict x1,
                               const double *restrict x2, double *restrict y1, double *restrict y2) {
+#ifdef RBD_SSE2
+  const __m128d v0 = _mm_set_pd(x2[0], x1[0]), v1 = _mm_set_pd(x2[1], x1[1]);
+  const __m128d v2 = _mm_set_pd(x2[2], x1[2]), v3 = _mm_set_pd(x2[3], x1[3]);
+  const __m128d v4 = _mm_set_pd(x2[4], x1[4]), v5 = _mm_set_pd(x2[5], x1[5]);
+  RBD_SYM6_ROW2(0, 1, 2, 3, 4, 5, 0);
+  RBD_SYM6_ROW2(1, 6, 7, 8, 9, 10, 1);
+  RBD_SYM6_ROW2(2, 7, 11, 12, 13, 14, 2);
+  RBD_SYM6_ROW2(3, 8, 12, 15, 16, 17, 3);
+  RBD_SYM6_ROW2(4, 9, 13, 16, 18, 19, 4);
+  RBD_SYM6_ROW2(5, 10, 14, 17, 19, 20, 5);
+#else
   sym6_row2(P, 0, 1, 2, 3, 4, 5, x1, x2, y1 + 0, y2 + 0);
   sym6_row2(P, 1, 6, 7, 8, 9, 10, x1, x2, y1 + 1, y2 + 1);
   sym6_row2(P, 2, 7, 11, 12, 13, 14, x1, x2, y1 + 2, y2 + 2);
   sym6_row2(P, 3, 8, 12, 15, 16, 17, x1, x2, y1 + 3, y2 + 3);
   sym6_row2(P, 4, 9, 13, 16, 18, 19, x1, x2, y1 + 4, y2 + 4);
   sym6_row2(P, 5, 10, 14, 17, 19, 20, x1, x2, y1 + 5, y2 + 5);
+#endif
 }
 
-/* Pp += P - s u u^T (packed), the articulated-inertia update of ABA. */
+/* Pp += P - s u u^T (packed), the articulated-inertia update of ABA. With SSE2, two entries of
+ * a row at a time (the same operations per entry). */
+#ifdef RBD_SSE2
+#define RBD_RANK1_PAIR(k, w, uv)                                                                \
+  _mm_storeu_pd(Pp + (k), _mm_add_pd(_mm_loadu_pd(Pp + (k)),                               \
+                                     _mm_sub_pd(_mm_loadu_pd(P + (k)), _mm_mul_pd(w, uv))))
+#endif
+
 static inline void sym6_add_rank1(double *restrict Pp, const double *restrict P, const double *restrict u,
                                   double s) {
   const double w0 = s * u[0], w1 = s * u[1], w2 = s * u[2], w3 = s * u[3], w4 = s * u[4], w5 = s * u[5];
+#ifdef RBD_SSE2
+  const __m128d u01 = _mm_loadu_pd(u), u12 = _mm_loadu_pd(u + 1), u23 = _mm_loadu_pd(u + 2);
+  const __m128d u34 = _mm_loadu_pd(u + 3), u45 = _mm_loadu_pd(u + 4);
+  __m128d w = _mm_set1_pd(w0);
+  RBD_RANK1_PAIR(0, w, u01);
+  RBD_RANK1_PAIR(2, w, u23);
+  RBD_RANK1_PAIR(4, w, u45);
+  w = _mm_set1_pd(w1);
+  RBD_RANK1_PAIR(6, w, u12);
+  RBD_RANK1_PAIR(8, w, u34);
+  Pp[10] += P[10] - w1 * u[5];
+  w = _mm_set1_pd(w2);
+  RBD_RANK1_PAIR(11, w, u23);
+  RBD_RANK1_PAIR(13, w, u45);
+  w = _mm_set1_pd(w3);
+  RBD_RANK1_PAIR(15, w, u34);
+  Pp[17] += P[17] - w3 * u[5];
+  RBD_RANK1_PAIR(18, _mm_set1_pd(w4), u45);
+  Pp[20] += P[20] - w5 * u[5];
+#else
   Pp[0] += P[0] - w0 * u[0];
   Pp[1] += P[1] - w0 * u[1];
   Pp[2] += P[2] - w0 * u[2];
@@ -341,6 +445,7 @@ static inline void sym6_add_rank1(double *restrict Pp, const double *restrict P,
   Pp[18] += P[18] - w4 * u[4];
   Pp[19] += P[19] - w4 * u[5];
   Pp[20] += P[20] - w5 * u[5];
+#endif
 }
 
 /* Packed spatial inertia of the body (m, c, Ic) at O (see the header comment). */
