@@ -39,10 +39,8 @@ int rbd_aba(const rbd_model *model, rbd_data *data, const double *u, const doubl
       const double qd = u[5 + i];
       double vJ[6];
       rbd_joint_S(model, data, i, S[i]);
-      for (k = 0; k < 6; ++k) {
-        vJ[k] = S[i][k] * qd;
-        v[i][k] = vp[k] + vJ[k];
-      }
+      sp_scale(S[i], qd, vJ);
+      sp_add(vp, vJ, v[i]);
       sp_crm(vp, vJ, c[i]); /* = v_i x vJ */
     }
     rbd_com_rel(data, i, cr);

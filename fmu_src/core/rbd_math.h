@@ -328,6 +328,19 @@ static inline void sp_add(const double *a, const double *b, double *restrict out
 #endif
 }
 
+/* out = x s over 6 entries; out does not alias x. */
+static inline void sp_scale(const double *x, double s, double *restrict out) {
+#ifdef RBD_SSE2
+  const __m128d sv = _mm_set1_pd(s);
+  _mm_storeu_pd(out, _mm_mul_pd(_mm_loadu_pd(x), sv));
+  _mm_storeu_pd(out + 2, _mm_mul_pd(_mm_loadu_pd(x + 2), sv));
+  _mm_storeu_pd(out + 4, _mm_mul_pd(_mm_loadu_pd(x + 4), sv));
+#else
+  int k;
+  for (k = 0; k < 6; ++k) out[k] = x[k] * s;
+#endif
+}
+
 /* y += x s over 6 entries; y does not alias x. */
 static inline void sp_axpy(double *restrict y, const double *x, double s) {
 #ifdef RBD_SSE2
