@@ -2,6 +2,7 @@
 #ifndef CL_INTERNAL_H
 #define CL_INTERNAL_H
 
+#include <float.h>
 #include <math.h>
 
 #include "control_law.h"
@@ -66,6 +67,15 @@ static inline double cl_norm(const double *x, int k)
     }
   }
   return scale * sqrt(ssq);
+}
+
+/* |x| for a threshold: the plain sum of squares (a dot product, no division per value) when it
+ * neither overflows nor underflows, else cl_norm's scaled sum. Equal to cl_norm up to
+ * round-off. */
+static inline double cl_norm_quick(const double *x, int k)
+{
+  const double s = cl_dot(x, x, k);
+  return s > DBL_MIN && s <= DBL_MAX ? sqrt(s) : cl_norm(x, k);
 }
 
 /* The factorisation of J a solver computed, for sigma.c: lu = 1: P J = L U (m = n) in

@@ -298,7 +298,7 @@ static int qr_of_hn(const double *H, int n, int r, cl_workspace *ws)
   for (k = 0; k < r; ++k) {
     mat_vec(H, n, n, ws->nb + (size_t)k * n, ws->gcols[k]);
   }
-  hnorm = cl_norm(H, n * n);
+  hnorm = cl_norm_quick(H, n * n); /* for the rank threshold only */
   SUNDlsMat_denseGEQRF(ws->gcols, n, r, ws->beta_g, ws->wrk);
   for (k = 0; k < r; ++k) {
     if (!(fabs(ws->gcols[k][k]) > (double)n * DBL_EPSILON * hnorm)) {

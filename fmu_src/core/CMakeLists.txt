@@ -36,6 +36,15 @@ foreach(t test_xml test_urdf test_urdf_corpus test_validate test_dynamics test_l
   add_c_test(${t} NAME core_${t} SOURCES ${RBD_TEST_DIR}/${t}.c LIBRARIES rbd_core
              DEFINITIONS RBD_TEST_URDF="${RBD_REFERENCE_URDF}")
 endforeach()
+# The scalar code that targets without SSE2 run (rbd_math.h: RBD_NO_SIMD), under the same test.
+add_library(rbd_core_scalar STATIC ${RBD_CORE_SOURCES})
+target_include_directories(rbd_core_scalar PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rbd_core_scalar PUBLIC SUNDIALS::generic_static m)
+target_compile_options(rbd_core_scalar PRIVATE ${RBD_CORE_OPTIONS})
+target_compile_definitions(rbd_core_scalar PUBLIC RBD_NO_SIMD)
+add_c_test(test_dynamics_scalar NAME core_test_dynamics_scalar
+           SOURCES ${RBD_TEST_DIR}/test_dynamics.c LIBRARIES rbd_core_scalar
+           DEFINITIONS RBD_TEST_URDF="${RBD_REFERENCE_URDF}")
 
 # The harness itself: a program with deliberately failing checks, whose report must name the
 # failing test, its place and values, run the tests after it and end "1 passed, 2 failed".
