@@ -242,6 +242,7 @@ typedef struct {
   double sg_w[CL_MAX_N * CL_SIGMA_BLOCK]; /*   J^T U or R1 U, */
   double sg_r[CL_MAX_M * CL_SIGMA_BLOCK]; /*   the residual A U - U G, */
   double sg_x[CL_MAX_N];                  /*   a column of the inverse */
+  double sg_dinv[CL_MAX_M];               /*   1 / the diagonal of U (LU) or R1 (QR) */
 } cl_workspace;
 
 /* sizeof(cl_workspace), for callers that allocate it as raw memory (ctypes). */

@@ -122,7 +122,9 @@ int cl_sigma_track_check(const cl_sigma_track *s, char *why, size_t size)
 /* ---- A^-1 from the factors ------------------------------------------------------------------ */
 /* The factors are column-major (a[j] = column j): L's column k below the diagonal, U's column
  * k and R1's column k above it are contiguous, so each triangular solve below is either an
- * axpy over a column or a dot with one. */
+ * axpy over a column or a dot with one. They multiply by the reciprocals of the diagonal
+ * (ws->sg_dinv, set by cl_sigma_estimate): a division on each solve's dependency chain costs
+ * three times a multiplication. */
 
 /* y[0..k) -= a * x[0..k) */
 static inline void axpy(double *restrict y, const double *restrict x, double a, int k)
@@ -135,11 +137,11 @@ static inline void axpy(double *restrict y, const double *restrict x, double a, 
 
 /* x <- U^-1 x for the upper-triangular column-major U (back substitution by columns), from row
  * `top` (x is zero below it) up. */
-static void upper_solve(sunrealtype *const *a, double *x, int top)
+static void upper_solve(sunrealtype *const *a, const double *dinv, double *x, int top)
 {
   int k;
   for (k = top; k >= 0; --k) {
-    x[k] /= a[k][k];
+    x[k] *= dinv[k];
     axpy(x, a[k], x[k], k);
   }
 }
@@ -166,7 +168,7 @@ static void half_solve(const cl_factors *f, const cl_workspace *ws, double *x)
   int i, k;
   if (!f->lu) {
     for (i = 0; i < m; ++i) {
-      x[i] = (x[i] - cl_dot(ws->acols[i], x, i)) / ws->acols[i][i];
+      x[i] = (x[i] - cl_dot(ws->acols[i], x, i)) * ws->sg_dinv[i];
     }
     return;
   }
@@ -174,7 +176,7 @@ static void half_solve(const cl_factors *f, const cl_workspace *ws, double *x)
   for (k = 0; k < m - 1; ++k) {
     axpy(x + k + 1, ws->acols[k] + k + 1, x[k], m - k - 1);
   }
-  upper_solve(ws->acols, x, m - 1);
+  upper_solve(ws->acols, ws->sg_dinv, x, m - 1);
 }
 
 /* x <- J^-T x (LU: U^T w = x, L^T y = w, x = P^T y), or R1^-1 x (QR). */
@@ -183,11 +185,11 @@ static void second_solve(const cl_factors *f, const cl_workspace *ws, double *x)
   const int m = f->m;
   int i, k;
   if (!f->lu) {
-    upper_solve(ws->acols, x, m - 1);
+    upper_solve(ws->acols, ws->sg_dinv, x, m - 1);
     return;
   }
   for (i = 0; i < m; ++i) { /* (U^T)[i][k] = U[k][i] = a[i][k], k < i: U's column i */
-    x[i] = (x[i] - cl_dot(ws->acols[i], x, i)) / ws->acols[i][i];
+    x[i] = (x[i] - cl_dot(ws->acols[i], x, i)) * ws->sg_dinv[i];
   }
   for (k = m - 2; k >= 0; --k) { /* (L^T)[k][i] = L[i][k] = a[k][i], i > k: L's column k */
     x[k] -= cl_dot(ws->acols[k] + k + 1, x + k + 1, m - k - 1);
@@ -209,9 +211,9 @@ static double inverse_trace(const cl_factors *f, cl_workspace *ws)
       for (k = j; k < m - 1; ++k) {
         axpy(x + k + 1, ws->acols[k] + k + 1, x[k], m - k - 1);
       }
-      upper_solve(ws->acols, x, m - 1);
+      upper_solve(ws->acols, ws->sg_dinv, x, m - 1);
     } else { /* R1^-1 e_j (zero below j) */
-      upper_solve(ws->acols, x, j);
+      upper_solve(ws->acols, ws->sg_dinv, x, j);
     }
     t += cl_dot(x, x, m);
   }
@@ -278,8 +280,9 @@ static int orthonormalise(double *Y, int m, int p)
     if (!(nrm > 1e-8 * before)) {
       return 0;
     }
+    nrm = 1.0 / nrm;
     for (k = 0; k < m; ++k) {
-      y[k] /= nrm;
+      y[k] *= nrm;
     }
   }
   return 1;
@@ -535,6 +538,9 @@ int cl_sigma_estimate(const cl_factors *f, cl_sigma_track *s, double eps, cl_wor
   int it;
   if (p < 1 || s->m != m || s->n != f->n || p >= m) {
     return 0;
+  }
+  for (it = 0; it < m; ++it) { /* the triangular solves multiply by these */
+    ws->sg_dinv[it] = 1.0 / ws->acols[it][it];
   }
   memcpy(ws->sg_u, s->basis, (size_t)(m * p) * sizeof(double));
   half_solves(f, ws, p);
