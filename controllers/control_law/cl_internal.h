@@ -12,16 +12,18 @@
  * values are finite: no branch per value, a third of the instructions of an isfinite() loop. */
 static inline int cl_all_finite(const double *x, int k)
 {
-  double s0 = 0.0, s1 = 0.0;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
   int i = 0;
-  for (; i + 1 < k; i += 2) {
+  for (; i + 3 < k; i += 4) {
     s0 += x[i] * 0.0;
     s1 += x[i + 1] * 0.0;
+    s2 += x[i + 2] * 0.0;
+    s3 += x[i + 3] * 0.0;
   }
   for (; i < k; ++i) {
     s0 += x[i] * 0.0;
   }
-  return s0 + s1 == 0.0;
+  return (s0 + s1) + (s2 + s3) == 0.0;
 }
 
 static inline void cl_zero(double *x, int k)

@@ -413,15 +413,16 @@ static double weyl_bound(const cl_factors *f, const cl_sigma_track *s, cl_worksp
                          const ritz *rz)
 {
   const int m = f->m;
-  double d2 = 0.0, mf2 = 0.0, s2, g;
+  double d2, e[4] = {0.0, 0.0, 0.0, 0.0}, mf2 = 0.0, s2, g;
   int i, j;
   if (!s->ref_valid) {
     return -1.0;
   }
-  for (i = 0; i < m * f->n; ++i) {
+  for (i = 0; i < m * f->n; ++i) { /* four partial sums: a quarter of the add chain */
     const double d = f->J[i] - s->ref_J[i];
-    d2 += d * d;
+    e[i & 3] += d * d;
   }
+  d2 = (e[0] + e[1]) + (e[2] + e[3]);
   for (i = 0; i < p; ++i) {
     for (j = 0; j < p; ++j) {
       const double mij = cl_dot(s->ref_basis + (size_t)i * m, ws->sg_u + (size_t)j * m, m);

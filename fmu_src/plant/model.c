@@ -131,14 +131,16 @@ static void quat_rate(const double q[4], const double w[3], double qd[4]) {
 /* 1 if all n values are finite: x * 0 is +-0 for a finite x and NaN otherwise (IEEE 754; no
  * -ffinite-math-only here), so the sums are 0 exactly then, with no branch per value. */
 static int all_finite(const double *x, int n) {
-  double s0 = 0.0, s1 = 0.0;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
   int i = 0;
-  for (; i + 1 < n; i += 2) {
+  for (; i + 3 < n; i += 4) {
     s0 += x[i] * 0.0;
     s1 += x[i + 1] * 0.0;
+    s2 += x[i + 2] * 0.0;
+    s3 += x[i + 3] * 0.0;
   }
-  if (i < n) s0 += x[i] * 0.0;
-  return s0 + s1 == 0.0;
+  for (; i < n; ++i) s0 += x[i] * 0.0;
+  return (s0 + s1) + (s2 + s3) == 0.0;
 }
 
 static const rbd_model *active_model(const plant_vars *d) {
