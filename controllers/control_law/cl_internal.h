@@ -2,20 +2,28 @@
 #ifndef CL_INTERNAL_H
 #define CL_INTERNAL_H
 
+#include <float.h>
 #include <math.h>
 
 #include "control_law.h"
 
-/* 1 if all k values are finite. */
+/* 1 if all k values are finite. x * 0 is +-0 for a finite x and NaN for an infinity or a NaN
+ * (IEEE 754; the build never enables -ffinite-math-only), so the sums are zero exactly when all
+ * values are finite: no branch per value, a third of the instructions of an isfinite() loop. */
 static inline int cl_all_finite(const double *x, int k)
 {
-  int i;
-  for (i = 0; i < k; ++i) {
-    if (!isfinite(x[i])) {
-      return 0;
-    }
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
+  int i = 0;
+  for (; i + 3 < k; i += 4) {
+    s0 += x[i] * 0.0;
+    s1 += x[i + 1] * 0.0;
+    s2 += x[i + 2] * 0.0;
+    s3 += x[i + 3] * 0.0;
   }
-  return 1;
+  for (; i < k; ++i) {
+    s0 += x[i] * 0.0;
+  }
+  return (s0 + s1) + (s2 + s3) == 0.0;
 }
 
 static inline void cl_zero(double *x, int k)
@@ -61,6 +69,15 @@ static inline double cl_norm(const double *x, int k)
     }
   }
   return scale * sqrt(ssq);
+}
+
+/* |x| for a threshold: the plain sum of squares (a dot product, no division per value) when it
+ * neither overflows nor underflows, else cl_norm's scaled sum. Equal to cl_norm up to
+ * round-off. */
+static inline double cl_norm_quick(const double *x, int k)
+{
+  const double s = cl_dot(x, x, k);
+  return s > DBL_MIN && s <= DBL_MAX ? sqrt(s) : cl_norm(x, k);
 }
 
 /* The factorisation of J a solver computed, for sigma.c: lu = 1: P J = L U (m = n) in
