@@ -261,15 +261,32 @@ def summarize(result: RunResult) -> pd.DataFrame:
     return pd.DataFrame(summary_rows(result))
 
 
-def summary_rows(result: RunResult) -> list[dict[str, Any]]:
-    """The rows of :func:`summarize`, as dicts (column -> value)."""
+#: the summary's columns that reduce every row of a span (the others read its two ends)
+REDUCED = ("peak_tau_norm_Nm", "rms_tau_norm_Nm", "max_hand1_pos_err_m", "max_hand2_pos_err_m",
+           "max_e_err_m", "max_base_att_err_deg", "max_P_norm_kgm_s", "max_L_norm_kgm2_s",
+           "max_effort_ratio", "max_velocity_ratio")
+
+
+def summary_rows(result: RunResult, reduced: bool = True) -> list[dict[str, Any]]:
+    """The rows of :func:`summarize`, as dicts (column -> value); without ``reduced``, the
+    :data:`REDUCED` columns are NaN, not computed (nor the limits' warning)."""
     rows = _Rows(result)
+    spans = [(p.name, p.controller, p.row_start, p.row_end, p.wall_time, p.fmu_time, p.end_reason)
+             for p in result.phases]
+    out = _rows_of(result, rows, spans, _reductions(result, rows, spans) if reduced else None)
+    if not reduced:
+        for row in out:
+            row.update(dict.fromkeys(REDUCED, math.nan))
+    return out
+
+
+def _reductions(result: RunResult, rows: _Rows, spans: list[tuple[Any, ...]]) -> list[_Span]:
+    """The reductions of each phase's span, then of the whole run's; logs the limits' warning
+    of the whole run."""
     n_rows = len(rows.df)
     q0 = _vector(rows.cells([0], _QUAT), "base.quat", 0, 4)
     limits: Limits = result.meta.get("limits", {})
     lay = _Layout.of(rows.names, limits, every=rows.values is not None)
-    spans = [(p.name, p.controller, p.row_start, p.row_end, p.wall_time, p.fmu_time, p.end_reason)
-             for p in result.phases]
     reductions = [_span(rows, a, b, lay, q0, limits) for _, _, a, b, *_ in spans]
     if _tiles([(a, b) for _, _, a, b, *_ in spans], n_rows):
         whole = _Span()
@@ -277,8 +294,19 @@ def summary_rows(result: RunResult) -> list[dict[str, Any]]:
             whole.merge(red)
     else:
         whole = _span(rows, 0, n_rows - 1, lay, q0, limits)
-    spans.append(("all", "", 0, n_rows - 1, result.wall_time, result.fmu_time, ""))
-    reductions.append(whole)
+    line = warning(result.name, whole.peaks)
+    if line:
+        log.warning("%s", line)
+    return [*reductions, whole]
+
+
+def _rows_of(result: RunResult, rows: _Rows, phase_spans: list[tuple[Any, ...]],
+             reductions: list[_Span] | None) -> list[dict[str, Any]]:
+    """The summary's rows of the phases and the whole run (``reductions``: theirs; None: not
+    computed, the rows get empty reductions to be blanked)."""
+    n_rows = len(rows.df)
+    spans = [*phase_spans, ("all", "", 0, n_rows - 1, result.wall_time, result.fmu_time, "")]
+    reductions = reductions or [_Span() for _ in spans]
     h = float(result.meta.get("period", np.nan))
     out = []
     for (name, ctrl, a, b, wall, fmu, reason), red in zip(spans, reductions, strict=True):
@@ -296,9 +324,9 @@ def summary_rows(result: RunResult) -> list[dict[str, Any]]:
             "E_abs_J": float(e["E_abs"][1] - e["E_abs"][0]),
             "work_J": float(e["work"][1] - e["work"][0]),
             "tau_sq_int_N2m2s": float(e["tau_sq_int"][1] - e["tau_sq_int"][0]),
-            "max_hand1_pos_err_m": red.diagnostics["hand1_pos"],
-            "max_hand2_pos_err_m": red.diagnostics["hand2_pos"],
-            "max_e_err_m": red.diagnostics["e"],
+            "max_hand1_pos_err_m": red.diagnostics.get("hand1_pos", math.nan),
+            "max_hand2_pos_err_m": red.diagnostics.get("hand2_pos", math.nan),
+            "max_e_err_m": red.diagnostics.get("e", math.nan),
             "max_base_att_err_deg": red.att_peak,
             "base_displacement_m": float(np.linalg.norm(end("base.r") - start("base.r"))),
             "final_hand1_to_grasp1_m": float(np.linalg.norm(end("hand1.r") - end("grasp1.r"))),
@@ -314,9 +342,6 @@ def summary_rows(result: RunResult) -> list[dict[str, Any]]:
             "period_s": h,
             "coupling": result.meta.get("coupling", ""),
         })
-    line = warning(result.name, whole.peaks)
-    if line:
-        log.warning("%s", line)
     return out
 
 

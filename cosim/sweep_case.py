@@ -29,7 +29,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,7 @@ from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
 from cosim.master import FmuCache, RunError, RunResult
 from cosim.report import arm2_motion, torque_below_norms
-from cosim.summary import columns_array, row_norms, summary_rows
+from cosim.summary import REDUCED, columns_array, row_norms, summary_rows
 
 #: The status of a case row. ``ok``: every run finished and every hand ended at its grasp point;
 #: ``not_reached``: the runs finished, a hand did not (reason says which); ``failed``: a run
@@ -56,6 +56,7 @@ _NOT_METRICS = {"run", "phase"}
 #: the package's logger, the parent of the master's and the FMUs' (cosim.fmu)
 LOGGER = "cosim"
 _WHEELS = ("x", "y", "z")
+WHEEL_METRICS = tuple(f"rw_{a}_tau_sq_int_N2m2s" for a in _WHEELS)
 #: the columns :func:`cosim.report.arm2_motion` reads
 _ARM2 = [f"{v}[{i}]" for v in ("hand1.r", "hand2.r", "grasp2.r") for i in (1, 2, 3)]
 
@@ -130,20 +131,37 @@ def _torques(result: RunResult) -> list[str]:
 
 
 def wheel_metrics(result: RunResult) -> dict[str, float]:
-    """``rw_{x,y,z}_tau_sq_int_N2m2s`` of a whole run (each sum exactly rounded)."""
+    """:data:`WHEEL_METRICS` of a whole run (each sum exactly rounded)."""
     tab = columns_array(result, _torques(result)[-3:], 0, len(result.table) - 1)
     h = float(result.meta.get("period", math.nan))
     sq = [math.fsum(np.square(tab[:, k]).tolist()) * h for k in range(tab.shape[1])]
     return {f"rw_{a}_tau_sq_int_N2m2s": float(v) for a, v in zip(_WHEELS, sq, strict=True)}
 
 
-def run_metrics(result: RunResult) -> dict[str, Any]:
-    """Every summary column of every phase (and 'all') of a run, as ``RUN.PHASE.COLUMN``."""
+Wanted = Callable[[str], bool]
+
+
+def kept(patterns: tuple[str, ...]) -> Wanted:
+    """Whether a metric of that name is kept (:func:`select`'s test; every one for none)."""
+    return lambda name: not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)
+
+
+def run_metrics(result: RunResult, wanted: Wanted | None = None) -> dict[str, Any]:
+    """Every summary column of every phase (and 'all') of a run, as ``RUN.PHASE.COLUMN``, and
+    the reaction wheels' integrals. With ``wanted``, what no kept metric needs is not computed
+    (the summary's reductions, the wheels'): those metrics are NaN or absent."""
+    phases = [p.name for p in result.phases] + ["all"]
+
+    def needed(columns: Iterable[str]) -> bool:
+        return wanted is None or any(wanted(f"{result.name}.{ph}.{c}")
+                                     for ph in phases for c in columns)
+
     out: dict[str, Any] = {}
-    for row in summary_rows(result):
+    for row in summary_rows(result, reduced=needed(REDUCED)):
         prefix = f"{result.name}.{row['phase']}."
         out.update({prefix + k: v for k, v in row.items() if k not in _NOT_METRICS})
-    out.update({f"{result.name}.all.{k}": v for k, v in wheel_metrics(result).items()})
+    if wanted is None or any(wanted(f"{result.name}.all.{n}") for n in WHEEL_METRICS):
+        out.update({f"{result.name}.all.{k}": v for k, v in wheel_metrics(result).items()})
     return out
 
 
@@ -153,20 +171,28 @@ def _times_and_norms(result: RunResult, a: int, b: int) -> tuple[np.ndarray, np.
     return block[:, 0], row_norms(block[:, 1:])
 
 
-def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any]) -> dict[str, float]:
-    """Coordinated against individual (see the module doc)."""
+def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any],
+                    wanted: Wanted | None = None) -> dict[str, float]:
+    """Coordinated against individual (see the module doc); with ``wanted``, the kept ones."""
+    def want(name: str) -> bool:
+        return wanted is None or wanted(name)
+
     p1 = coo.phases[0]
-    below, _ = torque_below_norms(*_times_and_norms(ind, 0, len(ind.table) - 1),
-                                  *_times_and_norms(coo, p1.row_start, p1.row_end))
-    # arm 2's motion needs the phase's first and last rows (its final row left out)
-    ends = columns_array(coo, _ARM2, p1.row_start, p1.row_end, rows=[0, -1])
-    return {
-        "E_abs_ratio": m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"],
-        "tau_sq_ratio": (m["coordinated.all.tau_sq_int_N2m2s"]
-                         / m["individual.all.tau_sq_int_N2m2s"]),
-        "phase1_below_fraction": below,
-        "arm2_approach_m": arm2_motion(pd.DataFrame(ends, columns=_ARM2)).approach,
-    }
+    out: dict[str, float] = {}
+    if want("E_abs_ratio"):
+        out["E_abs_ratio"] = m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"]
+    if want("tau_sq_ratio"):
+        out["tau_sq_ratio"] = (m["coordinated.all.tau_sq_int_N2m2s"]
+                               / m["individual.all.tau_sq_int_N2m2s"])
+    if want("phase1_below_fraction"):
+        out["phase1_below_fraction"], _ = torque_below_norms(
+            *_times_and_norms(ind, 0, len(ind.table) - 1),
+            *_times_and_norms(coo, p1.row_start, p1.row_end))
+    if want("arm2_approach_m"):
+        # arm 2's motion needs the phase's first and last rows (its final row left out)
+        ends = columns_array(coo, _ARM2, p1.row_start, p1.row_end, rows=[0, -1])
+        out["arm2_approach_m"] = arm2_motion(pd.DataFrame(ends, columns=_ARM2)).approach
+    return out
 
 
 def select(metrics: Mapping[str, Any], patterns: tuple[str, ...]) -> dict[str, Any]:
@@ -219,6 +245,7 @@ def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache,
     errors: list[str] = []
     series: dict[str, bytes] = {}
     run_wall = fmu_time = 0.0
+    wanted = kept(task.metrics)
     for run in task.runs:
         controllers = {i: files[f] for i, f in task.controllers[run].items()}
         mark = len(said.messages)
@@ -238,11 +265,12 @@ def _run_case(task: CaseTask, files: Mapping[str, Path], cache: FmuCache,
         results[run] = res
         run_wall += res.wall_time
         fmu_time += res.fmu_time
-        metrics.update(run_metrics(res))
+        metrics.update(run_metrics(res, wanted))
         if task.keep_series:
             series[run] = _series(res, task.output_every)
     if {"individual", "coordinated"} <= set(results):
-        metrics.update(derived_metrics(results["individual"], results["coordinated"], metrics))
+        metrics.update(derived_metrics(results["individual"], results["coordinated"], metrics,
+                                       wanted))
     status, reason = "ok", ""
     if errors:
         status, reason = "failed", "; ".join(errors)

@@ -6,6 +6,7 @@ file once (warm cases equal cold ones), and a rebuilt FMU's cases run again."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -26,7 +27,7 @@ import pytest
 from conftest import PAPER
 from fmpy import read_model_description
 
-from cosim import master, scenario, sweep, sweep_spec
+from cosim import master, scenario, sweep, sweep_case, sweep_spec
 from cosim.cli import main
 from cosim.paths import RESULTS, ROOT, fmu_dir
 from cosim.summary import summarize
@@ -525,3 +526,34 @@ def test_the_readme_example_is_a_valid_sweep_file(tmp_path: Path) -> None:
     assert [s.name for s in spec.studies] == ["reach", "damping"]
     assert len(spec.cases()) == 5 * 2 + 2 * 10
     assert spec.maps[0].z == "E_abs_ratio"
+
+
+def test_a_case_computes_only_what_its_kept_metrics_need(tmp_path: Path) -> None:
+    """With metric patterns, the summary's reductions and the derived metrics nobody keeps are
+    not computed; what is kept is the same, bit for bit, as with every metric (the warnings
+    aside: the summary's limits line comes with its reductions)."""
+    path = _write(tmp_path, SIX_CASES.replace("[80.0, 100.0, 120.0]", "[100.0]")
+                  .replace("num = 2", "num = 1"))
+    task = sweep.plan(sweep_spec.load(path)).tasks[0]
+    files = sweep.plan(sweep_spec.load(path)).files.paths
+    assert task is not None
+    def row_of(t: sweep_case.CaseTask) -> dict[str, object]:
+        row = _metrics(run_case(t, files).row)
+        return {k: v for k, v in row.items() if k not in ("warnings", "first_warning")}
+
+    full = row_of(task)
+    for patterns in [("E_abs_ratio", "*.all.E_abs_J"),
+                     ("coordinated.phase1.max_e_err_m", "phase1_below_fraction"),
+                     ("*.all.rw_y_tau_sq_int_N2m2s", "arm2_approach_m")]:
+        row = row_of(dataclasses.replace(task, metrics=patterns))
+        kept = {k: v for k, v in full.items() if k not in row}
+        assert row.keys() <= full.keys() and kept, patterns
+        assert _same(row, {k: full[k] for k in row}), patterns
+    # unkept: no reductions (NaN, not computed), no wheels, no torque comparison
+    res = master.run(scenario.load(PAPER, SHORT), "individual", progress=False, validate=False)
+    none = sweep_case.run_metrics(res, lambda name: False)
+    assert np.isnan(none["individual.all.peak_tau_norm_Nm"])
+    assert not any("rw_" in k for k in none) and none["individual.all.E_abs_J"] > 0
+    every = sweep_case.run_metrics(res)
+    assert every["individual.all.peak_tau_norm_Nm"] > 0
+    assert "individual.all.rw_x_tau_sq_int_N2m2s" in every
