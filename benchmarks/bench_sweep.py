@@ -8,7 +8,8 @@
    less the FMU calls); and end to end, the share of the workers' time not in FMU calls (adds
    scheduling, transfer, rows); and the FMU loads per worker (``fmu_loads``: one per FMU file
    with the worker's cache, not one per case), with the sweep's own overhead of the cases
-   that loaded FMUs (cold) and of those that did not (warm);
+   that loaded FMUs (cold) and of those that did not (warm), and a warm case's share of its
+   wall time outside the FMUs (the first case of each worker also loads them once);
 3. the peak memory (RSS) of the client and of each worker over a 1000-case short sweep,
    sampled as the cases finish (target: flat in the number of cases).
 
@@ -60,6 +61,7 @@ def throughput(folder: Path, n: int, workers: int) -> dict[str, float]:
     fmu = float(table["fmu_time_s"].sum())
     own = table["wall_time_s"] - table["run_wall_s"]  # a case's time outside the master's runs
     cold = table["fmu_loads"] > 0
+    outside = 1 - table["fmu_time_s"] / table["wall_time_s"]  # a case's share outside the FMUs
     return {"wall": wall, "rate": n / wall, "case_wall": case_wall / n,
             "sweep_overhead": (case_wall - run_wall) / case_wall,
             "master_overhead": (run_wall - fmu) / case_wall,
@@ -67,6 +69,7 @@ def throughput(folder: Path, n: int, workers: int) -> dict[str, float]:
             "loads": table.groupby("worker")["fmu_loads"].sum().astype(int).tolist(),
             "cases": table.groupby("worker").size().tolist(),
             "cold_own": float(own[cold].mean()) if cold.any() else float("nan"),
+            "warm_outside": float(outside[~cold].mean()) if (~cold).any() else float("nan"),
             "warm_own": float(own[~cold].mean()) if (~cold).any() else float("nan")}
 
 
@@ -131,7 +134,8 @@ def main() -> None:
                   f"{r['end_to_end_overhead'] * 100:.1f} % of the workers' time")
             print(f"  FMU loads per worker {r['loads']} for cases per worker {r['cases']}; "
                   f"a case's own time outside the runs: {r['cold_own'] * 1e3:.1f} ms cold "
-                  f"(loading the FMUs), {r['warm_own'] * 1e3:.1f} ms warm")
+                  f"(loading the FMUs), {r['warm_own'] * 1e3:.1f} ms warm; a warm case outside the "
+                  f"FMUs: {r['warm_outside'] * 100:.1f} % of its wall time (target < 10 %)")
         print(f"speed-up 2 vs 1 worker: {res[2]['rate'] / res[1]['rate']:.2f}x (target >= 1.7)")
         samples = memory(folder, args.many)
         print(f"{args.many} short cases on 2 workers; peak RSS (MB) by cases done:")
