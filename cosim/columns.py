@@ -9,6 +9,7 @@ here.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -102,6 +103,18 @@ def start_value(md: ModelDescription, name: str) -> str | None:
     return None
 
 
+def model_description(fmu: str | Path) -> ModelDescription:
+    """fmpy's model description of an FMU file, read once per file version (a run's writing
+    describes its columns in several tasks); do not change it."""
+    st = Path(fmu).stat()
+    return _read_description(str(fmu), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=32)
+def _read_description(fmu: str, size: int, mtime_ns: int) -> ModelDescription:
+    return read_model_description(fmu)
+
+
 def _plant_columns(md: ModelDescription) -> tuple[dict[str, Column], list[str]]:
     """The master's and the plant's columns, and the plant's hand links."""
     known = {k: Column(u, d) for k, (u, d) in MASTER_COLUMNS.items()}
@@ -113,9 +126,9 @@ def _plant_columns(md: ModelDescription) -> tuple[dict[str, Column], list[str]]:
 def run_info(run: str, columns: list[str], plant_fmu: Path, controllers: list[Path],
              robot: Path | None, target_size: list[float] | None) -> RunInfo:
     """The sidecar of a run: its CSV columns described by the FMUs that produced them."""
-    known, hands = _plant_columns(read_model_description(str(plant_fmu)))
+    known, hands = _plant_columns(model_description(plant_fmu))
     for path in controllers:
-        known.update(describe(read_model_description(str(path)), f"{Path(path).stem}."))
+        known.update(describe(model_description(path), f"{Path(path).stem}."))
     return RunInfo(run, str(robot) if robot else None, hands, target_size,
                    {c: known[c] for c in columns if c in known})
 
@@ -149,6 +162,6 @@ def load(csv: str | Path) -> RunInfo:
         return from_json(side.read_text())
     plant = fmu_dir() / "space_robot_plant.fmu"
     if plant.exists():
-        known, hands = _plant_columns(read_model_description(str(plant)))
+        known, hands = _plant_columns(model_description(plant))
         return RunInfo(Path(csv).stem, None, hands, None, known)
     return RunInfo(Path(csv).stem)
