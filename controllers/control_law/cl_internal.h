@@ -6,24 +6,12 @@
 #include <math.h>
 
 #include "control_law.h"
+#include "rbd_math.h"
 
-/* 1 if all k values are finite. x * 0 is +-0 for a finite x and NaN for an infinity or a NaN
- * (IEEE 754; the build never enables -ffinite-math-only), so the sums are zero exactly when all
- * values are finite: no branch per value, a third of the instructions of an isfinite() loop. */
+/* 1 if all k values are finite (the core's rbd_all_finite). */
 static inline int cl_all_finite(const double *x, int k)
 {
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
-  int i = 0;
-  for (; i + 3 < k; i += 4) {
-    s0 += x[i] * 0.0;
-    s1 += x[i + 1] * 0.0;
-    s2 += x[i + 2] * 0.0;
-    s3 += x[i + 3] * 0.0;
-  }
-  for (; i < k; ++i) {
-    s0 += x[i] * 0.0;
-  }
-  return (s0 + s1) + (s2 + s3) == 0.0;
+  return rbd_all_finite(x, k);
 }
 
 static inline void cl_zero(double *x, int k)

@@ -41,6 +41,22 @@
 /* Radians per degree. */
 #define RBD_DEG (3.14159265358979323846 / 180.0)
 
+/* 1 if all n values are finite. x * 0 is +-0 for a finite x and NaN for an infinity or a NaN
+ * (IEEE 754; the build never enables -ffinite-math-only), so the sums are zero exactly when all
+ * values are finite: no branch per value, a third of the instructions of an isfinite() loop. */
+static inline int rbd_all_finite(const double *x, int n) {
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
+  int i = 0;
+  for (; i + 3 < n; i += 4) {
+    s0 += x[i] * 0.0;
+    s1 += x[i + 1] * 0.0;
+    s2 += x[i + 2] * 0.0;
+    s3 += x[i + 3] * 0.0;
+  }
+  for (; i < n; ++i) s0 += x[i] * 0.0;
+  return (s0 + s1) + (s2 + s3) == 0.0;
+}
+
 /* ---- 3-vectors ---------------------------------------------------------------------------- */
 
 static inline double v3_dot(const double a[3], const double b[3]) {

@@ -128,21 +128,6 @@ static void quat_rate(const double q[4], const double w[3], double qd[4]) {
   qd[3] = 0.5 * (w[0] * q[2] - w[1] * q[1] + w[2] * q[0]);
 }
 
-/* 1 if all n values are finite: x * 0 is +-0 for a finite x and NaN otherwise (IEEE 754; no
- * -ffinite-math-only here), so the sums are 0 exactly then, with no branch per value. */
-static int all_finite(const double *x, int n) {
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0; /* four sums: a quarter of the add chain */
-  int i = 0;
-  for (; i + 3 < n; i += 4) {
-    s0 += x[i] * 0.0;
-    s1 += x[i + 1] * 0.0;
-    s2 += x[i + 2] * 0.0;
-    s3 += x[i + 3] * 0.0;
-  }
-  for (; i < n; ++i) s0 += x[i] * 0.0;
-  return (s0 + s1) + (s2 + s3) == 0.0;
-}
-
 static const rbd_model *active_model(const plant_vars *d) {
   return d->captured ? &d->joined : &d->robot;
 }
@@ -285,7 +270,7 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
   xd[IX_E(n) + 1] = tau_sq;
   xd[IX_E(n) + 2] = work;
   /* recoverable: the integrator retries with a smaller step */
-  return all_finite(xd, d->nx) ? 0 : 1;
+  return rbd_all_finite(xd, d->nx) ? 0 : 1;
 }
 
 /* ---- outputs ----------------------------------------------------------------------------- */
