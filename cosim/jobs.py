@@ -179,30 +179,6 @@ def _sigint_deferred() -> Iterator[list[int]]:
 
 RunExtras = Callable[[RunResult, Path], None]
 
-#: The columns a drawing reads (figures, viewers: scene.Run and scene.Drawing): the time,
-#: phase and grasp, the torques, and the positions and orientations of the bodies.
-_DRAWN = ("time", "phase", "grasp")
-_DRAWN_VECTORS = (".r[1]", ".r[2]", ".r[3]", ".quat[1]", ".quat[2]", ".quat[3]", ".quat[4]")
-
-
-def for_drawing(result: RunResult) -> RunResult:
-    """``result`` with only the columns a drawing reads: what a drawing task is sent (a third
-    of the coordinated run's table)."""
-    cols = [c for c in result.table.columns.tolist()
-            if c in _DRAWN or c.startswith("tau[") or c.endswith(_DRAWN_VECTORS)]
-    return replace(result, table=result.table[cols])
-
-
-@dataclass(frozen=True)
-class DrawingTask:
-    """A run's task that only draws (reads :func:`for_drawing`'s columns): a worker is sent
-    those columns only."""
-
-    draw: RunExtras
-
-    def __call__(self, result: RunResult, folder: Path) -> None:
-        self.draw(result, folder)
-
 
 @dataclass(frozen=True)
 class Extras:
@@ -214,7 +190,7 @@ class Extras:
     write: Callable[[dict[str, RunResult], pd.DataFrame, Path], None]
     runs: tuple[str, ...] = ()
     early: tuple[str, ...] = ()
-    drawing: bool = False   # it only draws: a worker is sent for_drawing's columns
+
     def written(self, results: Mapping[str, RunResult]) -> bool:
         return bool(results) and set(self.runs or results) <= set(results)
 
@@ -240,10 +216,8 @@ def _submit_completed(background: Background, result: RunResult, folder: Path, e
     here = _here([result])
     rows = result if here else replace(result, table=decimate(result, every))
     background.submit(partial(write_run, rows, folder, every if here else 1), here)
-    drawn = result if here else for_drawing(result)
     for extra in run_extras:
-        background.submit(partial(extra, drawn if isinstance(extra, DrawingTask) else result,
-                                  folder), here)
+        background.submit(partial(extra, result, folder), here)
 
 
 def _on_disk(result: RunResult) -> bool:
@@ -265,10 +239,8 @@ def _write_all(outcome: _Outcome, folder: Path, every: int, extras: Sequence[Ext
         if not extra.written(outcome.results):
             continue
         results = {n: outcome.results[n] for n in extra.runs or outcome.results}
-        here = _here(list(results.values()))
-        if extra.drawing and not here:
-            results = {n: for_drawing(r) for n, r in results.items()}
-        background.submit(partial(extra.write, results, summary, folder), here)
+        background.submit(partial(extra.write, results, summary, folder),
+                          _here(list(results.values())))
     return summary
 
 
@@ -408,9 +380,9 @@ def _scenario_run_extras(scenario: Scenario, viewer: bool, plant_fmu: str | Path
     """Per run: its sidecar and figures (with ``paper``, the paper's figures drawn with them:
     :func:`paper_copies`); with ``viewer``, its HTML viewer (tasks of their own: they take
     about as long)."""
-    out: list[RunExtras] = [DrawingTask(partial(_run_figures, scenario, plant_fmu, paper))]
+    out: list[RunExtras] = [partial(_run_figures, scenario, plant_fmu, paper)]
     if viewer:
-        out.append(DrawingTask(partial(_run_viewer, scenario, plant_fmu)))
+        out.append(partial(_run_viewer, scenario, plant_fmu))
     return out
 
 
@@ -453,8 +425,7 @@ def _scenario_extras(scenario: Scenario, plant_fmu: str | Path | None) -> list[E
     """With both reference runs: the paper's snapshot figures; its torque and energy figures
     and REPORT.md."""
     return [Extras(partial(_paper_extras, scenario, plant_fmu, part), PAPER_RUNS,
-                   (FIG2,) if part == "snapshots" else (), drawing=part == "snapshots")
-            for part in ("snapshots", "rest")]
+                   (FIG2,) if part == "snapshots" else ()) for part in ("snapshots", "rest")]
 
 
 #: The runs of the paper's figures and REPORT.md.
