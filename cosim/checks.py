@@ -35,6 +35,7 @@ from fmpy.model_description import ScalarVariable
 
 from cosim.fmu import FmuError, FmuInstance, LoadedFmu
 from cosim.fmu_log import ERRORS
+from cosim.paths import file_version
 from cosim.robot import read_urdf
 from cosim.scenario import Phase
 from cosim.tables import LIMIT_VARIABLE, nearest_folder
@@ -298,12 +299,12 @@ def arm_reach(urdf: Path, hand_link: str) -> tuple[str, float]:
     the sum of the joint-to-joint distances after it, up to the hand's frame (no configuration
     puts the hand farther from that joint). Read once per file version (a sweep asks for the
     same file's reach in every case)."""
-    st = Path(urdf).stat()
-    return _arm_reach(Path(urdf), st.st_size, st.st_mtime_ns, hand_link)
+    return _arm_reach(file_version(urdf), hand_link)
 
 
 @functools.lru_cache(maxsize=64)
-def _arm_reach(urdf: Path, size: int, mtime_ns: int, hand_link: str) -> tuple[str, float]:
+def _arm_reach(version: tuple[str, int, int], hand_link: str) -> tuple[str, float]:
+    urdf = Path(version[0])
     root = ET.parse(urdf).getroot()
     joints = {j.get("name", ""): j for j in root.findall("joint")}
     chain = read_urdf(urdf).chain(hand_link)

@@ -19,7 +19,7 @@ from typing import Any
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
-from cosim.paths import fmu_dir
+from cosim.paths import file_version, fmu_dir
 
 FORMAT = "cosim-columns/1"
 JOINT_VECTORS = ("q", "qd", "tau")
@@ -106,13 +106,12 @@ def start_value(md: ModelDescription, name: str) -> str | None:
 def model_description(fmu: str | Path) -> ModelDescription:
     """fmpy's model description of an FMU file, read once per file version (a run's writing
     describes its columns in several tasks); do not change it."""
-    st = Path(fmu).stat()
-    return _read_description(str(fmu), st.st_size, st.st_mtime_ns)
+    return _read_description(file_version(fmu))
 
 
 @functools.lru_cache(maxsize=32)
-def _read_description(fmu: str, size: int, mtime_ns: int) -> ModelDescription:
-    return read_model_description(fmu)
+def _read_description(version: tuple[str, int, int]) -> ModelDescription:
+    return read_model_description(version[0])
 
 
 def _plant_columns(md: ModelDescription) -> tuple[dict[str, Column], list[str]]:

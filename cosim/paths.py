@@ -34,3 +34,10 @@ def fmu_path(name: str) -> Path:
             f"{path} does not exist: build the FMUs first (bash scripts/build_fmus.sh)"
         )
     return path
+
+
+def file_version(path: str | Path) -> tuple[str, int, int]:
+    """A file's path, size and modification time (ns): what a cache of something read from
+    the file is keyed by, so that a changed file is read again."""
+    st = Path(path).stat()
+    return str(path), st.st_size, st.st_mtime_ns

@@ -26,8 +26,12 @@ log = logging.getLogger(__name__)
 
 def torque_norm(df: pd.DataFrame) -> np.ndarray:
     """|tau| (N m) per row."""
-    cols = [c for c in df.columns.tolist() if c.startswith("tau[")]
-    return row_norms(df[cols].to_numpy(dtype=float))
+    return row_norms(df[torque_columns(df.columns.tolist())].to_numpy(dtype=float))
+
+
+def torque_columns(columns: list[str]) -> list[str]:
+    """The torque columns (``tau[i]``) among a table's columns, in order."""
+    return [c for c in columns if c.startswith("tau[")]
 
 
 def vec(df: pd.DataFrame, name: str, n: int = 3) -> np.ndarray:
@@ -118,7 +122,7 @@ class _Layout:
         for kind in KINDS:
             cols = [c for c in limits.get(kind, {}) if c in pos]
             limited[kind] = (cols, _index([pos[c] for c in cols]))
-        return cls(pos["time"], _index([k for c, k in pos.items() if c.startswith("tau[")]),
+        return cls(pos["time"], _index([pos[c] for c in torque_columns(list(pos))]),
                    v("base.quat", 4), v("P"), v("L"),
                    {key: [k for c, k in pos.items() if c.endswith(suffix)]
                     for key, suffix in _DIAGNOSTICS.items()}, limited,
@@ -273,11 +277,7 @@ def summary_rows(result: RunResult, reduced: bool = True) -> list[dict[str, Any]
     rows = _Rows(result)
     spans = [(p.name, p.controller, p.row_start, p.row_end, p.wall_time, p.fmu_time, p.end_reason)
              for p in result.phases]
-    out = _rows_of(result, rows, spans, _reductions(result, rows, spans) if reduced else None)
-    if not reduced:
-        for row in out:
-            row.update(dict.fromkeys(REDUCED, math.nan))
-    return out
+    return _rows_of(result, rows, spans, _reductions(result, rows, spans) if reduced else None)
 
 
 def _reductions(result: RunResult, rows: _Rows, spans: list[tuple[Any, ...]]) -> list[_Span]:
@@ -303,9 +303,10 @@ def _reductions(result: RunResult, rows: _Rows, spans: list[tuple[Any, ...]]) ->
 def _rows_of(result: RunResult, rows: _Rows, phase_spans: list[tuple[Any, ...]],
              reductions: list[_Span] | None) -> list[dict[str, Any]]:
     """The summary's rows of the phases and the whole run (``reductions``: theirs; None: not
-    computed, the rows get empty reductions to be blanked)."""
+    computed, the :data:`REDUCED` columns NaN)."""
     n_rows = len(rows.df)
     spans = [*phase_spans, ("all", "", 0, n_rows - 1, result.wall_time, result.fmu_time, "")]
+    blank = reductions is None
     reductions = reductions or [_Span() for _ in spans]
     h = float(result.meta.get("period", np.nan))
     out = []
@@ -342,6 +343,8 @@ def _rows_of(result: RunResult, rows: _Rows, phase_spans: list[tuple[Any, ...]],
             "period_s": h,
             "coupling": result.meta.get("coupling", ""),
         })
+        if blank:
+            out[-1].update(dict.fromkeys(REDUCED, math.nan))
     return out
 
 

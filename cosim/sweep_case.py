@@ -42,7 +42,7 @@ from cosim import scenario as scenario_mod
 from cosim.jobs import decimate
 from cosim.master import FmuCache, RunError, RunResult
 from cosim.report import arm2_motion, torque_below_norms
-from cosim.summary import REDUCED, columns_array, row_norms, summary_rows
+from cosim.summary import REDUCED, columns_array, row_norms, summary_rows, torque_columns
 
 #: The status of a case row. ``ok``: every run finished and every hand ended at its grasp point;
 #: ``not_reached``: the runs finished, a hand did not (reason says which); ``failed``: a run
@@ -127,7 +127,7 @@ class CaseOutcome:
 
 
 def _torques(result: RunResult) -> list[str]:
-    return [c for c in result.table.columns.tolist() if c.startswith("tau[")]
+    return torque_columns(result.table.columns.tolist())
 
 
 def wheel_metrics(result: RunResult) -> dict[str, float]:
@@ -142,25 +142,28 @@ Wanted = Callable[[str], bool]
 
 
 def kept(patterns: tuple[str, ...]) -> Wanted:
-    """Whether a metric of that name is kept (:func:`select`'s test; every one for none)."""
+    """Whether a metric of that name is kept: it matches one of the patterns (every one for
+    none)."""
     return lambda name: not patterns or any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
 
-def run_metrics(result: RunResult, wanted: Wanted | None = None) -> dict[str, Any]:
+EVERY = kept(())
+
+
+def run_metrics(result: RunResult, wanted: Wanted = EVERY) -> dict[str, Any]:
     """Every summary column of every phase (and 'all') of a run, as ``RUN.PHASE.COLUMN``, and
-    the reaction wheels' integrals. With ``wanted``, what no kept metric needs is not computed
-    (the summary's reductions, the wheels'): those metrics are NaN or absent."""
+    the reaction wheels' integrals; what no ``wanted`` metric needs is not computed (the
+    summary's reductions, the wheels'): those metrics are NaN or absent."""
     phases = [p.name for p in result.phases] + ["all"]
 
     def needed(columns: Iterable[str]) -> bool:
-        return wanted is None or any(wanted(f"{result.name}.{ph}.{c}")
-                                     for ph in phases for c in columns)
+        return any(wanted(f"{result.name}.{ph}.{c}") for ph in phases for c in columns)
 
     out: dict[str, Any] = {}
     for row in summary_rows(result, reduced=needed(REDUCED)):
         prefix = f"{result.name}.{row['phase']}."
         out.update({prefix + k: v for k, v in row.items() if k not in _NOT_METRICS})
-    if wanted is None or any(wanted(f"{result.name}.all.{n}") for n in WHEEL_METRICS):
+    if any(wanted(f"{result.name}.all.{n}") for n in WHEEL_METRICS):
         out.update({f"{result.name}.all.{k}": v for k, v in wheel_metrics(result).items()})
     return out
 
@@ -172,23 +175,20 @@ def _times_and_norms(result: RunResult, a: int, b: int) -> tuple[np.ndarray, np.
 
 
 def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any],
-                    wanted: Wanted | None = None) -> dict[str, float]:
-    """Coordinated against individual (see the module doc); with ``wanted``, the kept ones."""
-    def want(name: str) -> bool:
-        return wanted is None or wanted(name)
-
+                    wanted: Wanted = EVERY) -> dict[str, float]:
+    """Coordinated against individual (see the module doc), those ``wanted``."""
     p1 = coo.phases[0]
     out: dict[str, float] = {}
-    if want("E_abs_ratio"):
+    if wanted("E_abs_ratio"):
         out["E_abs_ratio"] = m["coordinated.all.E_abs_J"] / m["individual.all.E_abs_J"]
-    if want("tau_sq_ratio"):
+    if wanted("tau_sq_ratio"):
         out["tau_sq_ratio"] = (m["coordinated.all.tau_sq_int_N2m2s"]
                                / m["individual.all.tau_sq_int_N2m2s"])
-    if want("phase1_below_fraction"):
+    if wanted("phase1_below_fraction"):
         out["phase1_below_fraction"], _ = torque_below_norms(
             *_times_and_norms(ind, 0, len(ind.table) - 1),
             *_times_and_norms(coo, p1.row_start, p1.row_end))
-    if want("arm2_approach_m"):
+    if wanted("arm2_approach_m"):
         # arm 2's motion needs the phase's first and last rows (its final row left out)
         ends = columns_array(coo, _ARM2, p1.row_start, p1.row_end, rows=[0, -1])
         out["arm2_approach_m"] = arm2_motion(pd.DataFrame(ends, columns=_ARM2)).approach
@@ -197,9 +197,8 @@ def derived_metrics(ind: RunResult, coo: RunResult, m: Mapping[str, Any],
 
 def select(metrics: Mapping[str, Any], patterns: tuple[str, ...]) -> dict[str, Any]:
     """The metrics whose names match any pattern (all of them for no pattern)."""
-    if not patterns:
-        return dict(metrics)
-    return {k: v for k, v in metrics.items() if any(fnmatch.fnmatchcase(k, p) for p in patterns)}
+    wanted = kept(patterns)
+    return {k: v for k, v in metrics.items() if wanted(k)}
 
 
 def _not_reached(metrics: Mapping[str, Any], runs: tuple[str, ...], tol: float) -> str:
